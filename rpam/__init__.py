@@ -1,0 +1,53 @@
+"""rpam: the Rotation of Principal Axes Method of Jiang & Harris.
+
+A designed planar isochoric flow turns the principal strain-rate axes at a steady
+rate (theta_D = pi/4 - omega t); each double-shearing type model predicts how the
+principal stress axes theta_T(t) follow, and i = theta_D - theta_T measures the
+non-coaxiality. Angles are degrees at every public boundary, radians inside.
+
+The whole public surface is listed in ``__all__``.
+"""
+
+__version__ = "0.1.0"
+
+from ._flows import FLOWS, Flow, RPAMFlow, SimpleShearFlow
+from ._models import (
+    MODELS,
+    ModelSpec,
+    coaxial,
+    cosserat,
+    double_shearing,
+    free_rotating,
+    get_model,
+    revised_double_shearing,
+)
+from ._presets import PRESETS, get_preset
+from ._result import BatchResult, Result, read_csv
+from ._solve import DEFAULTS, solve, solve_batch
+from ._validate import LIMITS, ParameterError
+
+__all__ = [
+    "__version__",
+    "solve",
+    "solve_batch",
+    "Result",
+    "BatchResult",
+    "read_csv",
+    "ParameterError",
+    "MODELS",
+    "ModelSpec",
+    "get_model",
+    "FLOWS",
+    "Flow",
+    "RPAMFlow",
+    "SimpleShearFlow",
+    "DEFAULTS",
+    "PRESETS",
+    "get_preset",
+    "LIMITS",
+    "coaxial",
+    "double_shearing",
+    "revised_double_shearing",
+    "free_rotating",
+    "cosserat",
+]

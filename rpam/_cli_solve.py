@@ -1,0 +1,74 @@
+"""``rpam solve MODEL ...``: one solution as CSV."""
+
+from __future__ import annotations
+
+import sys
+
+from ._cli import fmt_default
+from ._flows import FLOWS
+from ._integrate import METHODS
+from ._models import MODELS
+from ._solve import DEFAULTS, solve
+
+
+def add_parser(sub):
+    p = sub.add_parser(
+        "solve",
+        help="solve one model and write CSV",
+        description="Solve one model under one flow and write the CSV (metadata lines "
+        "starting with '#', then t_s,theta_D_deg,theta_E_deg,E_alpha,E_beta,theta_T_deg,i_deg). "
+        "Angles in degrees.",
+    )
+    p.add_argument("model", choices=list(MODELS), metavar="MODEL", help="one of: " + ", ".join(MODELS))
+    p.add_argument("--flow", choices=list(FLOWS), default="rpam", help="flow (default: rpam)")
+    p.add_argument("--phi", type=float, help="angle of internal friction [deg], 0 < phi <= 90 "
+                   "(required except for coaxial)")
+    p.add_argument("--h", type=float, help="revised double-shearing parameter [-], h >= 0 "
+                   "(-1 gives back double-shearing)")
+    p.add_argument("--theta0", type=float, default=45.0,
+                   help="initial stress axis angle theta_T^0 [deg] (default: 45)")
+    p.add_argument("--A", type=float, dest="A",
+                   help=f"RPAM rate amplitude [1/s] (default: {fmt_default(DEFAULTS['A'])})")
+    p.add_argument("--omega", type=float,
+                   help=f"RPAM axis rotation rate [rad/s] (default: {fmt_default(DEFAULTS['omega'])})")
+    p.add_argument("--gamma-dot", type=float, dest="gamma_dot",
+                   help="simple-shear rate [1/s] (required with --flow simple-shear)")
+    p.add_argument("--t-end", type=float, dest="t_end", default=20.0, help="duration [s] (default: 20)")
+    p.add_argument("--n-points", type=int, dest="n_points",
+                   help="number of samples (default: 2001; with euler the densest grid "
+                   "of at most 2001 samples on the steps)")
+    p.add_argument("--method", choices=list(METHODS), default="adaptive",
+                   help="adaptive (DOP853, rtol=atol=1e-12) or euler (the paper's eq 32) "
+                   "(default: adaptive)")
+    p.add_argument("--dt", type=float, help="Euler step [s] (required with --method euler; paper: 2e-5)")
+    p.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of stdout")
+    p.set_defaults(run=run)
+
+
+def run(args):
+    explicit = MODELS[args.model].kind != "rate"
+    r = solve(
+        args.model,
+        phi=args.phi,
+        h=args.h,
+        theta0=args.theta0,
+        A=args.A,
+        omega=args.omega,
+        t_end=args.t_end,
+        n_points=args.n_points,
+        method="adaptive" if explicit and args.method == "adaptive" else args.method,
+        dt=args.dt,
+        flow=args.flow,
+        gamma_dot=args.gamma_dot,
+    )
+    text = r.to_csv()
+    if args.output:
+        from ._result import write_text_atomic
+
+        write_text_atomic(args.output, text)
+    else:
+        sys.stdout.write(text)
+        sys.stdout.flush()
+    if not r.success:
+        print(f"rpam: note: {r.message}", file=sys.stderr)
+    return 0

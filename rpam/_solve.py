@@ -1,0 +1,285 @@
+"""The entry points: :func:`solve` (one parameter set) and :func:`solve_batch` (many).
+
+Degrees at this boundary, radians inside.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import _validate as V
+from ._flows import FLOWS, make_flow
+from ._integrate import METHODS, Stats, integrate
+from ._models import COSSERAT_NO_SOLUTION, _cosserat_deviation_rad, _shearing_coefficient, get_model
+from ._result import BatchResult, Result
+
+__all__ = ["solve", "solve_batch", "DEFAULTS"]
+
+#: The settings of the paper's section 4.
+DEFAULTS = {
+    "phi": 35.0,
+    "h": 2.0,
+    "theta0": 45.0,
+    "A": 0.04 * math.pi,
+    "omega": 0.1 * math.pi,
+    "t_end": 20.0,
+    "n_points": 2001,
+    "dt": 2.0e-5,
+}
+
+
+def solve(
+    model,
+    *,
+    phi=None,
+    h=None,
+    theta0=45.0,
+    A=None,
+    omega=None,
+    t_end=20.0,
+    n_points=None,
+    method="adaptive",
+    dt=None,
+    flow="rpam",
+    gamma_dot=None,
+):
+    """Solve one model under one flow: theta_T(t), theta_D(t), i(t) and the strain path.
+
+    Parameters
+    ----------
+    model : str
+        A name of :data:`rpam.MODELS`: ``coaxial``, ``double-shearing``,
+        ``revised-double-shearing``, ``free-rotating``, ``cosserat``.
+    phi : float
+        Angle of internal friction [deg]: 0 < phi <= 90 (0 <= phi for the band and
+        Cosserat-type models); not used by ``coaxial``.
+    h : float, optional
+        Parameter of ``revised-double-shearing`` [-], 0 <= h <= 1000, or exactly -1,
+        which gives back the double-shearing model (eq 24). Required there, refused elsewhere.
+    theta0 : float
+        Initial angle of the major principal stress axis theta_T^0 [deg], default 45.
+    A : float, optional
+        Rate amplitude of the RPAM field [1/s], default 0.04 pi (section 4).
+    omega : float, optional
+        Angular rate of the RPAM field [rad/s], default 0.1 pi (section 4).
+    t_end : float
+        Duration [s], default 20 (one full turn of theta_D at the default omega).
+    n_points : int, optional
+        Number of samples on [0, t_end]. Default 2001; for ``euler`` the samples must
+        fall on steps (n_points - 1 divides t_end/dt), and the default is the densest
+        such grid of at most 2001 samples.
+    method : {"adaptive", "euler"}
+        ``adaptive``: DOP853 at rtol = atol = 1e-12 sampled on the grid.
+        ``euler``: the paper's integrator, eq (32), with step ``dt``.
+    dt : float, optional
+        Euler step [s] (required with ``method="euler"``, the paper uses 2e-5).
+    flow : {"rpam", "simple-shear"}
+        The homogeneous flow: the designed field (8) or simple shear V1 = gamma_dot X2.
+    gamma_dot : float, optional
+        Shear rate of ``simple-shear`` [1/s] (required there).
+
+    Returns
+    -------
+    Result
+        Immutable; named arrays in degrees and seconds, the inputs, and the solver's stats.
+
+    Raises
+    ------
+    ParameterError
+        For any input outside its range; the message names the parameter, the value
+        and the allowed range.
+
+    Examples
+    --------
+    >>> r = solve("double-shearing", phi=35, A=0.02 * math.pi, t_end=3, method="euler", dt=2e-5)
+    >>> round(float(r.theta_T[-1]), 6)
+    52.130523
+    """
+    return solve_batch(
+        model,
+        phi=phi,
+        h=h,
+        theta0=theta0,
+        A=A,
+        omega=omega,
+        t_end=t_end,
+        n_points=n_points,
+        method=method,
+        dt=dt,
+        flow=flow,
+        gamma_dot=gamma_dot,
+    )[0]
+
+
+def solve_batch(
+    model,
+    *,
+    phi=None,
+    h=None,
+    theta0=45.0,
+    A=None,
+    omega=None,
+    t_end=20.0,
+    n_points=None,
+    method="adaptive",
+    dt=None,
+    flow="rpam",
+    gamma_dot=None,
+):
+    """Solve one model for many parameter sets at once (vectorised over phi, h, theta0).
+
+    ``phi``, ``h`` and ``theta0`` may be scalars or arrays; they are broadcast together
+    and each combination is one parameter set. Every other argument is as in :func:`solve`
+    (angles in degrees). Integrated models advance every set in one vector integration.
+
+    Returns
+    -------
+    BatchResult
+        ``batch[k]`` is the :class:`Result` of set k; ``batch.theta_T`` etc. are stacked
+        arrays of shape (n_sets, n_points).
+
+    Examples
+    --------
+    >>> b = solve_batch("revised-double-shearing", phi=35, h=[1.0, 2.0, 4.0])
+    >>> b.theta_T.shape
+    (3, 2001)
+    """
+    spec = get_model(model)
+    method = V.choice("method", method, METHODS)
+    flow = V.choice("flow", flow, tuple(FLOWS))
+
+    # --- the flow -----------------------------------------------------------------------
+    if flow == "rpam":
+        if gamma_dot is not None:
+            raise V.ParameterError("gamma_dot", gamma_dot, "only with flow='simple-shear'")
+        A = DEFAULTS["A"] if A is None else V.in_range("A", A)
+        omega = DEFAULTS["omega"] if omega is None else V.in_range("omega", omega)
+        fl = make_flow("rpam", A=A, omega=omega)
+    else:
+        for name, v in (("A", A), ("omega", omega)):
+            if v is not None:
+                raise V.ParameterError(name, v, "only with flow='rpam'")
+        if gamma_dot is None:
+            raise V.ParameterError("gamma_dot", None, "required with flow='simple-shear': " + V.describe("gamma_dot"))
+        gamma_dot = V.in_range("gamma_dot", gamma_dot)
+        fl = make_flow("simple-shear", gamma_dot=gamma_dot)
+
+    t_end = V.in_range("t_end", t_end)
+    if n_points is not None:
+        n_points = V.n_points_value(n_points)
+    if method == "euler":
+        if dt is None:
+            raise V.ParameterError("dt", None, "required with method='euler': " + V.describe("dt"))
+        dt = V.in_range("dt", dt)
+        if not spec.integrated:
+            raise V.ParameterError(
+                "method", method, f"'adaptive' for model {model!r}, which is not integrated"
+            )
+    elif dt is not None:
+        raise V.ParameterError("dt", dt, "only with method='euler'")
+
+    # --- the model's parameters, broadcast ----------------------------------------------
+    if spec.kind == "coaxial":
+        if phi is not None:
+            V.array_in_range("phi", phi, "phi_band")
+    elif phi is None:
+        raise V.ParameterError("phi", None, f"required for model {model!r}: " + V.describe("phi"))
+    key = "phi" if spec.kind == "rate" else "phi_band"
+    phi_a = None if phi is None else V.array_in_range("phi", phi, key)
+    if spec.uses_h:
+        if h is None:
+            raise V.ParameterError("h", None, f"required for model {model!r}: " + V.describe("h"))
+        h_a = np.vectorize(V.h_value, otypes=[float])(np.asarray(h, dtype=object))
+    elif h is not None:
+        raise V.ParameterError("h", h, "only with model 'revised-double-shearing'")
+    else:
+        h_a = None
+    theta0_a = V.array_in_range("theta0", theta0)
+    shape = np.broadcast_shapes(
+        *(np.shape(a) for a in (phi_a, h_a, theta0_a) if a is not None)
+    )
+    n_sets = int(np.prod(shape)) if shape else 1
+    if n_sets > V.MAX_BATCH:
+        raise V.ParameterError("phi, h, theta0", f"<{n_sets} sets>", f"at most {V.MAX_BATCH} sets")
+
+    def flat(a):
+        return None if a is None else np.broadcast_to(a, shape).ravel().astype(float)
+
+    phi_f, h_f, th0_f = flat(phi_a), flat(h_a), flat(theta0_a)
+
+    # --- work bound of an adaptive solve -----------------------------------------------
+    if spec.integrated:
+        c = np.abs(_shearing_coefficient(np.radians(phi_f), h_f))
+        work = fl.rate_scale() * (4.0 * c.max() + 1.0) * t_end
+        if method == "adaptive" and work > V.MAX_ADAPTIVE_WORK:
+            raise V.ParameterError(
+                "t_end",
+                t_end,
+                f"rate x duration <= {V.MAX_ADAPTIVE_WORK:g} rad for an adaptive solve (here "
+                f"{work:.3g}: lower t_end, A or h, or raise phi)",
+            )
+
+    # --- solve --------------------------------------------------------------------------
+    if spec.integrated:
+        coef = _shearing_coefficient(np.radians(phi_f), h_f)
+        t, theta, stats = integrate(
+            fl, coef, np.radians(th0_f), t_end=t_end,
+            n_points=n_points if (n_points or method == "euler") else 2001, method=method, dt=dt,
+        )
+    else:
+        npts = n_points or 2001
+        t = np.linspace(0.0, t_end, npts)
+        theta = None
+        stats = Stats("explicit", None, None, None, None, 0, 0, "closed form, no integration")
+        method = "explicit"
+
+    theta_D = np.degrees(fl.theta_D(t))
+    theta_E = np.degrees(fl.theta_E(t))
+    Ea, Eb, Da, Db = fl.deviators(t)
+    rates = fl.rates(t)
+
+    results = []
+    for k in range(n_sets):
+        p = {
+            "phi": None if phi_f is None else float(phi_f[k]),
+            "h": None if h_f is None else float(h_f[k]),
+            "theta0": float(th0_f[k]),
+            "A": A if flow == "rpam" else None,
+            "omega": omega if flow == "rpam" else None,
+            "gamma_dot": gamma_dot,
+            "t_end": t_end,
+            "n_points": int(t.size),
+            "dt": dt,
+        }
+        lower = upper = None
+        message = "ok"
+        if spec.kind == "rate":
+            theta_T = np.ma.MaskedArray(np.degrees(theta[k]), mask=np.zeros(t.size, bool))
+        elif spec.kind == "coaxial":
+            theta_T = np.ma.MaskedArray(theta_D.copy(), mask=np.zeros(t.size, bool))
+        elif spec.kind == "band":
+            lower, upper = spec.function(theta_D, p["phi"])
+            theta_T = None
+        else:  # explicit Cosserat-type
+            i_rad, real, _ = _cosserat_deviation_rad(*rates, math.radians(p["phi"]))
+            theta_T = np.ma.MaskedArray(theta_D - np.degrees(np.where(real, i_rad, 0.0)), mask=~real)
+            n_bad = int((~real).sum())
+            if n_bad:
+                message = f"{n_bad} of {t.size} samples masked: {COSSERAT_NO_SOLUTION}"
+        i = None if theta_T is None else np.ma.MaskedArray(theta_D - theta_T.data, mask=theta_T.mask)
+        eqs = f"{spec.equations} -> {spec.rpam_equations}" if flow == "rpam" else spec.equations
+        if spec.integrated:
+            eqs += "; integrator: " + ("Euler (32)" if method == "euler" else "DOP853")
+        from . import __version__
+
+        results.append(
+            Result(
+                model=spec.name, flow=flow, method=method, params=p, t=t, theta_D=theta_D,
+                theta_E=theta_E, E_alpha=Ea, E_beta=Eb, D_alpha=Da, D_beta=Db, theta_T=theta_T,
+                i=i, theta_T_lower=lower, theta_T_upper=upper, message=message, stats=stats,
+                equations=eqs, version=__version__,
+            )
+        )
+    return BatchResult(tuple(results))

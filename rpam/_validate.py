@@ -1,0 +1,144 @@
+"""Validation of every public input: one error type that names the parameter, its value
+and the allowed range.  Angles are degrees here, as at every public boundary."""
+
+from __future__ import annotations
+
+import math
+import numbers
+
+import numpy as np
+
+__all__ = ["ParameterError", "LIMITS"]
+
+
+class ParameterError(ValueError):
+    """An input outside its allowed range.
+
+    Attributes
+    ----------
+    name : str
+        The parameter, as the API spells it (``phi``, ``h``, ``dt`` ...).
+    value : object
+        The value given.
+    allowed : str
+        The allowed range or choices, with units.
+    """
+
+    def __init__(self, name, value, allowed, detail=""):
+        self.name = name
+        self.value = value
+        self.allowed = allowed
+        msg = f"{name} = {value!r} is not allowed: {allowed}"
+        if detail:
+            msg += f" ({detail})"
+        super().__init__(msg)
+
+
+# (low, high, low inclusive, high inclusive, unit). These bounds keep every solve finite
+# and its work bounded; see the README for why each is where it is.
+LIMITS = {
+    "phi": (0.0, 90.0, False, True, "deg"),
+    "phi_band": (0.0, 90.0, True, True, "deg"),
+    "h": (0.0, 1000.0, True, True, ""),
+    "theta0": (-3600.0, 3600.0, True, True, "deg"),
+    "A": (0.0, 100.0, False, True, "1/s"),
+    "omega": (-100.0, 100.0, True, True, "rad/s"),
+    "gamma_dot": (-100.0, 100.0, True, True, "1/s"),
+    "t_end": (0.0, 1.0e5, False, True, "s"),
+    "dt": (0.0, 10.0, False, True, "s"),
+    "n_points": (2, 200_001, True, True, ""),
+}
+
+#: Largest number of Euler steps of one solve (about 2 s of compiled work).
+MAX_EULER_STEPS = 100_000_000
+#: Largest (rate scale x duration) an adaptive solve takes on; beyond it the
+#: solution turns by thousands of radians and an explicit solver would hang.
+MAX_ADAPTIVE_WORK = 2.0e4
+#: Largest batch (number of parameter sets) of one call.
+MAX_BATCH = 100_000
+
+
+def describe(name):
+    lo, hi, lo_in, hi_in, unit = LIMITS[name]
+    left = "<=" if lo_in else "<"
+    right = "<=" if hi_in else "<"
+    key = "phi" if name == "phi_band" else name
+    u = f" [{unit}]" if unit else ""
+    return f"{_fmt(lo)} {left} {key} {right} {_fmt(hi)}{u}"
+
+
+def _fmt(x):
+    return f"{x:g}"
+
+
+def real_scalar(name, value):
+    """``value`` as a finite float, or ParameterError naming ``name``."""
+    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
+        raise ParameterError(name, value, "a finite real number")
+    try:
+        v = float(value)
+    except (OverflowError, ValueError):
+        raise ParameterError(name, value, "a finite real number") from None
+    if not math.isfinite(v):
+        raise ParameterError(name, value, "a finite real number")
+    return v
+
+
+def in_range(name, value, key=None):
+    """``value`` as a float inside LIMITS[key or name], or ParameterError."""
+    key = key or name
+    v = real_scalar(name, value)
+    lo, hi, lo_in, hi_in, _ = LIMITS[key]
+    ok_lo = v >= lo if lo_in else v > lo
+    ok_hi = v <= hi if hi_in else v < hi
+    if not (ok_lo and ok_hi):
+        raise ParameterError(name, value, describe(key))
+    return v
+
+
+def array_in_range(name, values, key=None):
+    """Every element of ``values`` checked as :func:`in_range`; returns a float array."""
+    arr = np.asarray(values, dtype=object).ravel()
+    if arr.size == 0:
+        raise ParameterError(name, values, "at least one value")
+    if arr.size > MAX_BATCH:
+        raise ParameterError(name, f"<{arr.size} values>", f"at most {MAX_BATCH} values")
+    out = np.empty(arr.size)
+    for k, v in enumerate(arr):
+        out[k] = in_range(name, v, key)
+    return out.reshape(np.shape(values))
+
+
+def h_value(value, allow_minus_one=True):
+    """h >= 0, or exactly -1 (the double-shearing check of eq 24)."""
+    v = real_scalar("h", value)
+    if allow_minus_one and v == -1.0:
+        return v
+    try:
+        return in_range("h", v)
+    except ParameterError:
+        raise ParameterError(
+            "h", value, describe("h") + ", or exactly -1 (gives back double-shearing)"
+        ) from None
+
+
+def n_points_value(value):
+    """A whole number of samples inside LIMITS["n_points"]."""
+    allowed = "a whole number, " + describe("n_points")
+    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
+        raise ParameterError("n_points", value, allowed)
+    if not isinstance(value, numbers.Integral):
+        v = real_scalar("n_points", value)
+        if v != int(v):
+            raise ParameterError("n_points", value, allowed)
+        value = int(v)
+    lo, hi, *_ = LIMITS["n_points"]
+    if not lo <= int(value) <= hi:
+        raise ParameterError("n_points", value, allowed)
+    return int(value)
+
+
+def choice(name, value, choices):
+    if not isinstance(value, str) or value not in choices:
+        raise ParameterError(name, value, "one of " + ", ".join(choices))
+    return value
