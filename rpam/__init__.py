@@ -10,6 +10,7 @@ The whole public surface is listed in ``__all__``.
 
 __version__ = "0.1.0"
 
+from ._analysis import rotation_of, window_mean_i
 from ._flows import FLOWS, Flow, RPAMFlow, SimpleShearFlow
 from ._models import (
     MODELS,
@@ -50,4 +51,6 @@ __all__ = [
     "revised_double_shearing",
     "free_rotating",
     "cosserat",
+    "window_mean_i",
+    "rotation_of",
 ]
