@@ -160,8 +160,8 @@ def revised_double_shearing(theta_T, D11, D22, D12, W12, phi, h):
 
     Examples
     --------
-    >>> round(float(revised_double_shearing(45.0, 0.0, 0.0, 1.0, 1.0, 30.0, 2.0)), 5)
-    57.29578
+    >>> round(float(revised_double_shearing(0.0, 0.0, 0.0, 1.0, 1.0, 30.0, 2.0)), 5)  # RPAM t = 0, A = 1
+    171.88734
     """
     c = _shearing_coefficient(np.radians(phi), h)
     return np.degrees(_shearing_rate_rad(np.radians(theta_T), D11, D22, D12, W12, c))
@@ -224,8 +224,8 @@ def cosserat(D11, D22, D12, W12, phi, theta_D):
 
     Examples
     --------
-    >>> float(cosserat(0.0, 0.0, 1.0, 1.0, 30.0, 45.0))   # t = 0 of RPAM at phi = 30
-    90.0
+    >>> round(float(cosserat(0.0, 0.0, 1.0, 1.0, 20.0, 45.0)), 6)   # t = 0 of RPAM at phi = 20
+    66.580089
     """
     i, real, _ = _cosserat_deviation_rad(D11, D22, D12, W12, np.radians(phi))
     theta_T = np.asarray(theta_D, dtype=float) - np.degrees(i)
