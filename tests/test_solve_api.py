@@ -178,12 +178,12 @@ def test_docstring_examples_run(name):
     assert res.attempted > 0 and res.failed == 0
 
 
-def test_public_surface_is_one_list():
-    assert set(rpam.__all__) <= set(dir(rpam))
+def test_public_surface_is_one_list_and_pulls_in_no_gui_package():
+    import subprocess
     import sys
 
-    for heavy in ("panel", "holoviews", "bokeh", "param"):
-        assert heavy not in sys.modules or not any(
-            m.startswith("rpam") and heavy in str(getattr(sys.modules[m], "__dict__", {}).keys())
-            for m in list(sys.modules)
-        )
+    assert set(rpam.__all__) <= set(dir(rpam))
+    code = ("import sys, rpam; rpam.solve('double-shearing', phi=35, method='euler', dt=1e-3); "
+            "print(sorted(m for m in ('panel', 'param', 'holoviews', 'bokeh') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"

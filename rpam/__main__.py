@@ -1,0 +1,7 @@
+"""``python -m rpam`` is the ``rpam`` command."""
+
+import sys
+
+from ._cli import main
+
+sys.exit(main())
