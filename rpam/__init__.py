@@ -11,6 +11,7 @@ The whole public surface is listed in ``__all__``.
 __version__ = "0.1.0"
 
 from ._analysis import rotation_of, window_mean_i
+from ._explore import Exploration, band_deviation, depends_on, explore, state_at, t_end_for_rotation
 from ._flows import FLOWS, Flow, RPAMFlow, SimpleShearFlow
 from ._models import (
     MODELS,
@@ -53,4 +54,10 @@ __all__ = [
     "cosserat",
     "window_mean_i",
     "rotation_of",
+    "explore",
+    "Exploration",
+    "state_at",
+    "t_end_for_rotation",
+    "band_deviation",
+    "depends_on",
 ]

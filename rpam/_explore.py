@@ -1,0 +1,336 @@
+"""What the explorer shows, computed here so that the app holds no formula of the paper.
+
+:func:`explore` solves every model of a view once (a family as one batch per model),
+with the strain path, the free-rotating bounds of i and the averaged-i readouts;
+:func:`state_at` gives the values at the time cursor; :func:`t_end_for_rotation`
+turns a total rotation of theta_D into a duration. Degrees at the boundary.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any, Mapping
+
+import numpy as np
+
+from ._analysis import window_mean_i
+from ._models import get_model
+from ._solve import DEFAULTS, solve_batch
+from ._validate import ParameterError, in_range, real_scalar
+
+__all__ = [
+    "FAMILY_PARAMETERS",
+    "EXPLORE_MAX_EULER_STEPS",
+    "EXPLORE_MAX_T_END",
+    "Exploration",
+    "explore",
+    "depends_on",
+    "state_at",
+    "t_end_for_rotation",
+    "band_deviation",
+]
+
+#: The parameters a curve family may vary.
+FAMILY_PARAMETERS = ("theta0", "phi", "h")
+#: Largest number of curves of one family.
+MAX_FAMILY = 12
+#: Largest Euler work of one view (steps x curves): about half a second compiled, so
+#: that an interactive server never stalls on one session's request.
+EXPLORE_MAX_EULER_STEPS = 2.0e7
+#: Longest duration of one view [s] (the solver allows more; the explorer stays interactive).
+EXPLORE_MAX_T_END = 1000.0
+
+
+def t_end_for_rotation(rotation, omega=None):
+    """The duration [s] over which theta_D turns by ``rotation`` [deg] under the RPAM field.
+
+    theta_D = pi/4 - omega t (eq 14), so the rotation |theta_D - theta_D^0| = |omega| t.
+
+    Parameters
+    ----------
+    rotation : float
+        Total rotation of the principal strain-rate axes [deg], > 0.
+    omega : float, optional
+        Angular rate of the field [rad/s], nonzero; default 0.1 pi (section 4).
+
+    Returns
+    -------
+    float
+        t_end [s].
+
+    Examples
+    --------
+    >>> round(t_end_for_rotation(360.0), 12)
+    20.0
+    """
+    rot = real_scalar("rotation", rotation)
+    if not rot > 0:
+        raise ParameterError("rotation", rotation, "a total rotation of theta_D > 0 [deg]")
+    omega = DEFAULTS["omega"] if omega is None else in_range("omega", omega)
+    if omega == 0:
+        raise ParameterError("omega", omega, "omega != 0 [rad/s] to set the duration by a rotation")
+    return math.radians(rot) / abs(omega)
+
+
+def depends_on(model, name):
+    """Whether the curve of ``model`` depends on parameter ``name`` (theta0, phi or h)."""
+    spec = get_model(model)
+    if name == "theta0":
+        return spec.integrated
+    if name == "phi":
+        return spec.kind != "coaxial"
+    if name == "h":
+        return spec.uses_h
+    raise ParameterError("family", name, "one of " + ", ".join(FAMILY_PARAMETERS))
+
+
+def band_deviation(result):
+    """The free-rotating bounds of i [deg], (lower, upper) = theta_D - (upper, lower) theta_T.
+
+    For the band of eq (23) they are -phi/2 and +phi/2 at every sample.
+    """
+    if result.theta_T_lower is None:
+        raise ParameterError("model", result.model, "the free-rotating band")
+    td = np.asarray(result.theta_D)
+    return td - np.asarray(result.theta_T_upper), td - np.asarray(result.theta_T_lower)
+
+
+def state_at(result, t):
+    """The values of ``result`` at the sample nearest to time ``t`` [s] (the time cursor).
+
+    Returns
+    -------
+    dict
+        ``index``, ``t`` [s], ``theta_D``, ``theta_E`` [deg], ``E_alpha``, ``E_beta`` [-],
+        ``D_alpha``, ``D_beta`` [1/s], and ``theta_T``, ``i`` [deg] (None where the model
+        has no real solution or is the band), ``theta_T_lower``/``theta_T_upper`` for the band.
+    """
+    tt = np.asarray(result.t)
+    tv = real_scalar("t", t)
+    k = int(np.clip(np.searchsorted(tt, tv), 0, tt.size - 1))
+    if k > 0 and abs(tt[k - 1] - tv) <= abs(tt[k] - tv):
+        k -= 1
+    out: dict[str, Any] = {"index": k}
+    for name in ("t", "theta_D", "theta_E", "E_alpha", "E_beta", "D_alpha", "D_beta"):
+        out[name] = float(getattr(result, name)[k])
+    for name in ("theta_T", "i"):
+        a = getattr(result, name)
+        out[name] = None if a is None or np.ma.getmaskarray(a)[k] else float(a[k])
+    for name in ("theta_T_lower", "theta_T_upper"):
+        a = getattr(result, name)
+        out[name] = None if a is None else float(a[k])
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class Exploration:
+    """One view of the explorer: every curve it draws, from one call of :func:`explore`.
+
+    Attributes
+    ----------
+    params : Mapping
+        The inputs as solved (t_end [s] resolved from a rotation when given that way).
+    models : tuple of str
+        The models drawn, in the order asked.
+    curves : Mapping of str -> BatchResult
+        One batch per model: one curve per family value for models that depend on the
+        varied parameter, else one curve.
+    family : str or None
+        The varied parameter (theta0, phi or h), or None.
+    values : tuple of float
+        Its values (empty without a family).
+    flow : Result
+        The strain path (E_alpha, E_beta, D_alpha, D_beta), whatever the models.
+    bounds : BatchResult
+        The free-rotating band at each phi drawn, for the +/- phi/2 bounds of i.
+    mean_i : Mapping of str -> tuple of (value or None, float or None, str)
+        Per model, per curve: the family value, i averaged over ``window`` [deg] and a
+        message (``"ok"`` or why there is no average).
+    notes : tuple of str
+        What a reader must be told about the curves (e.g. where a model has no real solution).
+    """
+
+    params: Mapping[str, Any]
+    models: tuple
+    curves: Mapping[str, Any]
+    family: str | None
+    values: tuple
+    flow: Any
+    bounds: Any
+    mean_i: Mapping[str, tuple]
+    notes: tuple = field(default=())
+
+    def result(self, model, k=0):
+        """Curve ``k`` of ``model`` (a :class:`Result`)."""
+        return self.curves[model][k]
+
+    def to_csv(self, model):
+        """The solver's CSV of what is drawn for ``model``: one curve, or the family in one file
+        with a leading column of the varied parameter."""
+        batch = self.curves[model]
+        if len(batch) == 1:
+            return batch[0].to_csv()
+        return batch.to_csv(vary=self.family)
+
+
+def _values(family, values):
+    if family is None:
+        return ()
+    if family not in FAMILY_PARAMETERS:
+        raise ParameterError("family", family, "one of " + ", ".join(FAMILY_PARAMETERS) + ", or none")
+    try:
+        vals = tuple(values)
+    except TypeError:
+        raise ParameterError(family, values, "a list of values") from None
+    if not 1 <= len(vals) <= MAX_FAMILY:
+        raise ParameterError(family, values, f"1 to {MAX_FAMILY} values")
+    return tuple(real_scalar(family, v) for v in vals)
+
+
+def explore(
+    models,
+    *,
+    phi=DEFAULTS["phi"],
+    h=DEFAULTS["h"],
+    theta0=DEFAULTS["theta0"],
+    A=DEFAULTS["A"],
+    omega=DEFAULTS["omega"],
+    t_end=DEFAULTS["t_end"],
+    rotation=None,
+    method="adaptive",
+    dt=None,
+    family=None,
+    values=(),
+    window=(120.0, 360.0),
+    n_points=None,
+):
+    """Solve every model of one view once, under the RPAM field.
+
+    Parameters
+    ----------
+    models : sequence of str
+        Names of :data:`rpam.MODELS` to draw (may be empty: the strain path only).
+    phi : float
+        Angle of internal friction [deg].
+    h : float
+        Parameter of the revised double-shearing model [-] (passed to that model only).
+    theta0 : float
+        Initial stress axis angle theta_T^0 [deg].
+    A : float
+        Rate amplitude of the field [1/s].
+    omega : float
+        Angular rate of the field [rad/s].
+    t_end : float
+        Duration [s]; ignored when ``rotation`` is given.
+    rotation : float, optional
+        Total rotation of theta_D [deg] that sets the duration (:func:`t_end_for_rotation`).
+    method : {"adaptive", "euler"}
+        Integrator of the rate models (the explicit models are always closed form).
+    dt : float, optional
+        Euler step [s], with ``method="euler"``.
+    family : {"theta0", "phi", "h"} or None
+        A varied parameter: models that depend on it get one curve per value.
+    values : sequence of float
+        The family's values (at most 12).
+    window : (float, float)
+        Rotation [deg] over which i is averaged for the readout (:func:`rpam.window_mean_i`).
+    n_points : int, optional
+        Samples per curve (solver default when None).
+
+    Returns
+    -------
+    Exploration
+
+    Raises
+    ------
+    ParameterError
+        The solver's own error for the first input out of range (its ``name`` is the
+        parameter; a family's values are checked under the family's name).
+    """
+    models = tuple(models)
+    for m in models:
+        get_model(m)
+    if rotation is not None:
+        t_end = t_end_for_rotation(rotation, omega)
+    t_end = in_range("t_end", t_end)
+    if t_end > EXPLORE_MAX_T_END:
+        raise ParameterError("t_end", t_end, f"0 < t_end <= {EXPLORE_MAX_T_END:g} [s] in the explorer")
+    vals = _values(family, values)
+    fixed = {"phi": phi, "h": h, "theta0": theta0}
+
+    if method == "euler" and dt is not None:
+        dtv = in_range("dt", dt)
+        n_curves = sum(
+            (len(vals) if family and depends_on(m, family) else 1)
+            for m in models
+            if get_model(m).integrated
+        )
+        steps = t_end / dtv * max(n_curves, 1)
+        if n_curves and steps > EXPLORE_MAX_EULER_STEPS:
+            raise ParameterError(
+                "dt", dt,
+                f"(t_end / dt) x curves <= {EXPLORE_MAX_EULER_STEPS:.0e} Euler steps in the explorer "
+                f"(here {steps:.3g}): raise dt or shorten t_end",
+            )
+
+    common = {"A": A, "omega": omega, "t_end": t_end, "n_points": n_points}
+    curves = {}
+    notes = []
+    for m in models:
+        spec = get_model(m)
+        kw = dict(common)
+        for name in ("phi", "h", "theta0"):
+            if name == "h" and not spec.uses_h:
+                continue
+            if name == "phi" and spec.kind == "coaxial":
+                continue
+            use_family = family == name and depends_on(m, name)
+            kw[name] = list(vals) if use_family else fixed[name]
+        if spec.integrated:
+            kw["method"] = method
+            kw["dt"] = dt if method == "euler" else None
+        batch = solve_batch(m, **kw)
+        curves[m] = batch
+        for r in batch:
+            if not r.success:
+                label = spec.title
+                if family and depends_on(m, family):
+                    label += f" ({family} = {r.params[family]:g})"
+                notes.append(f"{label}: {r.message}")
+
+    # The strain path and the +/- phi/2 bounds of i, drawn whatever the models.
+    if models:
+        flow = curves[models[0]][0]
+    else:
+        flow = solve_batch("coaxial", **common)[0]
+    bphi = list(vals) if family == "phi" else fixed["phi"]
+    bounds = curves.get("free-rotating")
+    if bounds is None:
+        bounds = solve_batch("free-rotating", phi=bphi, **common)
+
+    mean_i = {}
+    for m, batch in curves.items():
+        rows = []
+        for r in batch:
+            v = r.params[family] if family and depends_on(m, family) else None
+            if r.is_band:
+                rows.append((v, None, "the band has no single i"))
+                continue
+            try:
+                rows.append((v, window_mean_i(r, window), "ok"))
+            except ParameterError as exc:
+                rows.append((v, None, str(exc)))
+        mean_i[m] = tuple(rows)
+
+    params = {
+        "models": models, "phi": phi, "h": h, "theta0": theta0, "A": A, "omega": omega,
+        "t_end": t_end, "rotation": rotation, "method": method, "dt": dt, "family": family,
+        "values": vals, "window": tuple(window),
+    }
+    return Exploration(
+        params=MappingProxyType(params), models=models, curves=MappingProxyType(curves),
+        family=family, values=vals, flow=flow, bounds=bounds,
+        mean_i=MappingProxyType(mean_i), notes=tuple(notes),
+    )
