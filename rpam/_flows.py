@@ -66,6 +66,10 @@ class Flow:
         """An upper bound of |D| and |W| [1/s], used to bound the work of a solve."""
         raise NotImplementedError
 
+    def forcing_rate(self) -> float:
+        """How fast the rates themselves turn [rad/s] (0 for a steady flow)."""
+        return 0.0
+
 
 @dataclass(frozen=True)
 class RPAMFlow(Flow):
@@ -119,6 +123,9 @@ class RPAMFlow(Flow):
 
     def rate_scale(self):
         return abs(self.A)
+
+    def forcing_rate(self):
+        return 2.0 * abs(self.omega)
 
 
 @dataclass(frozen=True)

@@ -51,6 +51,8 @@ def _frozen(a):
         mask.setflags(write=False)
         out = np.ma.MaskedArray(data, mask=mask, copy=False)
         return out
+    if a.dtype == float and not a.flags.writeable and a.base is None:
+        return a  # already a read-only array of its own (shared between the sets of a batch)
     a = np.array(a, dtype=float)
     a.setflags(write=False)
     return a

@@ -209,16 +209,29 @@ def solve_batch(
 
     phi_f, h_f, th0_f = flat(phi_a), flat(h_a), flat(theta0_a)
 
-    # --- work bound of an adaptive solve -----------------------------------------------
-    if spec.integrated:
+    # --- work bounds: every call finishes in seconds ------------------------------------
+    npts_req = n_points or 2001
+    if n_sets * npts_req > V.MAX_SAMPLES:
+        raise V.ParameterError(
+            "n_points", n_points, f"n_points x number of sets <= {V.MAX_SAMPLES:.0e} "
+            f"(here {n_sets} sets x {npts_req})"
+        )
+    if spec.integrated and method == "euler":
+        n_steps = round(t_end / dt)
+        if n_steps * n_sets > V.MAX_EULER_STEPS:
+            raise V.ParameterError(
+                "dt", dt, f"t_end / dt x number of sets <= {V.MAX_EULER_STEPS:.0e} Euler steps "
+                f"(here {n_steps:.3g} x {n_sets})"
+            )
+    if spec.integrated and method == "adaptive":
         c = np.abs(_shearing_coefficient(np.radians(phi_f), h_f))
-        work = fl.rate_scale() * (4.0 * c.max() + 1.0) * t_end
-        if method == "adaptive" and work > V.MAX_ADAPTIVE_WORK:
+        work = (fl.rate_scale() * (4.0 * c.max() + 1.0) + fl.forcing_rate()) * t_end
+        if work > V.MAX_ADAPTIVE_WORK:
             raise V.ParameterError(
                 "t_end",
                 t_end,
-                f"rate x duration <= {V.MAX_ADAPTIVE_WORK:g} rad for an adaptive solve (here "
-                f"{work:.3g}: lower t_end, A or h, or raise phi)",
+                f"(rate + forcing rate) x duration <= {V.MAX_ADAPTIVE_WORK:g} rad for an adaptive "
+                f"solve (here {work:.3g}: lower t_end, A, omega or h, or raise phi)",
             )
 
     # --- solve --------------------------------------------------------------------------
@@ -239,6 +252,8 @@ def solve_batch(
     theta_E = np.degrees(fl.theta_E(t))
     Ea, Eb, Da, Db = fl.deviators(t)
     rates = fl.rates(t)
+    for arr in (t, theta_D, theta_E, Ea, Eb, Da, Db):  # shared, read-only, by every set
+        arr.setflags(write=False)
 
     results = []
     for k in range(n_sets):

@@ -49,13 +49,15 @@ LIMITS = {
     "n_points": (2, 200_001, True, True, ""),
 }
 
-#: Largest number of Euler steps of one solve (about 2 s of compiled work).
+#: Largest number of Euler steps of one call, all sets together (about 2.5 s of compiled work).
 MAX_EULER_STEPS = 100_000_000
 #: Largest (rate scale x duration) an adaptive solve takes on; beyond it the
 #: solution turns by thousands of radians and an explicit solver would hang.
 MAX_ADAPTIVE_WORK = 2.0e4
 #: Largest batch (number of parameter sets) of one call.
 MAX_BATCH = 100_000
+#: Largest number of samples of one call, all sets together (n_sets x n_points).
+MAX_SAMPLES = 20_000_000
 
 
 def describe(name):
