@@ -13,6 +13,22 @@ __version__ = "0.1.0"
 from ._analysis import rotation_of, window_mean_i
 from ._explore import Exploration, band_deviation, depends_on, explore, state_at, t_end_for_rotation
 from ._flows import FLOWS, Flow, RPAMFlow, SimpleShearFlow
+from ._lockmap import (
+    LOCK_WINDOW,
+    LockMap,
+    LockPoint,
+    RotationNumber,
+    a_for_mean_i,
+    default_lock_map,
+    h_for_mean_i,
+    h_from_a,
+    lock_boundary,
+    lock_map,
+    mean_i_ab,
+    reduction,
+    rotation_number,
+    where,
+)
 from ._models import (
     MODELS,
     ModelSpec,
@@ -54,6 +70,20 @@ __all__ = [
     "cosserat",
     "window_mean_i",
     "rotation_of",
+    "reduction",
+    "h_from_a",
+    "RotationNumber",
+    "rotation_number",
+    "lock_boundary",
+    "mean_i_ab",
+    "a_for_mean_i",
+    "h_for_mean_i",
+    "LOCK_WINDOW",
+    "LockMap",
+    "lock_map",
+    "default_lock_map",
+    "LockPoint",
+    "where",
     "explore",
     "Exploration",
     "state_at",
