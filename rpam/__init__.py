@@ -10,7 +10,8 @@ The whole public surface is listed in ``__all__``.
 
 __version__ = "0.1.0"
 
-from ._analysis import rotation_of, window_mean_i
+from ._analysis import Response, classify, mean_deviation, rotation_of, window_mean_i
+from ._calibrate import Calibration, CalibrationGrid, calibrate_grid, calibrate_h
 from ._explore import Exploration, band_deviation, depends_on, explore, state_at, t_end_for_rotation
 from ._flows import FLOWS, Flow, RPAMFlow, SimpleShearFlow
 from ._lockmap import (
@@ -40,6 +41,7 @@ from ._models import (
     revised_double_shearing,
 )
 from ._presets import PRESETS, get_preset
+from ._reproduce import reproduce
 from ._result import BatchResult, Result, read_csv
 from ._solve import DEFAULTS, solve, solve_batch
 from ._validate import LIMITS, ParameterError
@@ -70,6 +72,14 @@ __all__ = [
     "cosserat",
     "window_mean_i",
     "rotation_of",
+    "mean_deviation",
+    "classify",
+    "Response",
+    "calibrate_h",
+    "calibrate_grid",
+    "Calibration",
+    "CalibrationGrid",
+    "reproduce",
     "reduction",
     "h_from_a",
     "RotationNumber",
