@@ -1,0 +1,15 @@
+"""The rpam explorer, served with ``python app/serve.py`` (or ``panel serve app/app.py``).
+
+Bokeh runs this script once per browser session, so each session gets its own Explorer;
+nothing mutable lives at module level.
+"""
+
+import panel as pn
+
+from rpam_explorer import Explorer, apply_nodelay
+
+apply_nodelay()  # once per process (idempotent): TCP_NODELAY on the websockets, see nodelay.py
+pn.extension(notifications=False, design="native")
+pn.config.throttled = False
+
+Explorer().servable(title="rpam explorer")

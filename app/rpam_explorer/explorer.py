@@ -1,0 +1,469 @@
+"""The explorer: one :class:`Explorer` per browser session.
+
+Its ``param`` parameters are the whole state; widgets are made from them; one method,
+:meth:`Explorer._solve`, calls :func:`rpam.explore` once per change and hands the result to
+the three figures (updated in place), the readouts, the CSV download and the URL.
+No formula of the paper is here: every number shown comes from rpam.
+"""
+
+from __future__ import annotations
+
+import io
+import logging
+import math
+
+import panel as pn
+import param
+
+import rpam
+
+from . import query
+from .plots import MODEL_ORDER, Figures, family_text
+
+log = logging.getLogger(__name__)
+
+#: Models shown when a session opens.
+DEFAULT_MODELS = ["double-shearing", "revised-double-shearing", "cosserat", "coaxial", "free-rotating"]
+#: Presets offered (the paper's figure set-ups of rpam.PRESETS), in the paper's order.
+PRESET_NAMES = ("fig1", "fig2a", "fig2b", "fig3", "fig4a", "fig4b", "fig5")
+#: Positions of the time cursor over [0, t_end].
+CURSOR_STEPS = 200
+DEFAULT_VALUES = {
+    "theta0": "0, 22.5, 45, 67.5, 90",
+    "phi": "10, 20, 30, 40",
+    "h": "0.5, 1, 1.5, 2, 3, 5",
+}
+FAMILY_LABELS = {"none": "none", "theta0": "θ_T⁰ [°]", "phi": "φ [°]", "h": "h [-]"}
+# Controls whose messages are shown next to them.
+CONTROLS = ("models", "phi", "h", "theta0", "A", "omega", "t_end", "rotation", "method", "dt",
+            "family", "values", "window", "url", "other")
+
+
+def _fmt(v):
+    return f"{v:.6g}"
+
+
+class Explorer(pn.viewable.Viewer):
+    """RPAM explorer for one session: settings in, three live plots out."""
+
+    models = param.ListSelector(default=list(DEFAULT_MODELS), objects=list(MODEL_ORDER),
+                                label="Models shown (each in its own colour)")
+    phi = param.Number(rpam.DEFAULTS["phi"], softbounds=(0.5, 90.0), step=0.5,
+                       label="φ, angle of internal friction [°]")
+    h = param.Number(rpam.DEFAULTS["h"], softbounds=(0.0, 10.0), step=0.05,
+                     label="h, revised double-shearing parameter [-]")
+    theta0 = param.Number(rpam.DEFAULTS["theta0"], softbounds=(-90.0, 180.0), step=0.5,
+                          label="θ_T⁰, initial stress axis [°]")
+    A = param.Number(rpam.DEFAULTS["A"], step=0.001, label="A, rate amplitude [1/s]")
+    omega = param.Number(rpam.DEFAULTS["omega"], step=0.001, label="ω, rotation rate of the field [rad/s]")
+    duration = param.Selector(default="t_end", objects=["t_end", "rotation"],
+                              label="Duration given as")
+    t_end = param.Number(rpam.DEFAULTS["t_end"], step=1.0, label="t_end, duration [s]")
+    rotation = param.Number(360.0, step=10.0, label="Total rotation of θ_D [°]")
+    method = param.Selector(default="adaptive", objects=["adaptive", "euler"],
+                            label="Integration method (rate models)")
+    dt = param.Number(rpam.DEFAULTS["dt"], step=1e-5, label="Δt, Euler step [s]")
+    family = param.Selector(default="none", objects=["none", "theta0", "phi", "h"],
+                            label="Curve family: vary")
+    family_values = param.String(DEFAULT_VALUES["theta0"], label="Family values (comma-separated, unit of the varied parameter)")
+    window_lo = param.Number(120.0, step=10.0, label="Average i from rotation [°]")
+    window_hi = param.Number(360.0, step=10.0, label="to rotation [°]")
+    x_axis = param.Selector(default="t", objects=["t", "theta_D"], label="Plot i against")
+    cursor = param.Integer(0, bounds=(0, CURSOR_STEPS), label="Time cursor")
+    csv_model = param.Selector(default="double-shearing", objects=list(MODEL_ORDER),
+                               label="CSV of model")
+
+    def __init__(self, session_args=None, **params):
+        super().__init__(**params)
+        self._view = None  # the last good rpam.Exploration
+        self._busy = False
+        self.figures = Figures()
+        self._messages = {c: pn.pane.Alert("", alert_type="danger", visible=False, margin=(0, 10),
+                                           css_classes=["rpam-message"], name=f"msg-{c}")
+                          for c in CONTROLS}
+        self._notes = pn.pane.Alert("", alert_type="warning", visible=False, margin=(0, 10),
+                                    css_classes=["rpam-notes"])
+        self._caption = pn.pane.Markdown("", css_classes=["rpam-caption"], margin=(0, 10))
+        self._readout = pn.pane.Markdown("", css_classes=["rpam-readout"], margin=(0, 10))
+        self._cursor_readout = pn.pane.Markdown("", css_classes=["rpam-cursor"], margin=(0, 10))
+        self._status = pn.pane.Markdown("", css_classes=["rpam-status"], margin=(0, 10))
+        self._build_widgets()
+        if session_args is None and _served():
+            session_args = pn.state.session_args
+        if session_args:
+            self._load_query(session_args)
+        else:
+            self._solve()
+        self.param.watch(self._on_input, list(self._inputs()))
+        self.param.watch(self._on_display, ["x_axis"])
+        self.param.watch(self._on_cursor, ["cursor"])
+        if _served():
+            pn.state.on_session_destroyed(self._release)
+
+    # --- state ------------------------------------------------------------------------------
+    @staticmethod
+    def _inputs():
+        return ("models", "phi", "h", "theta0", "A", "omega", "duration", "t_end", "rotation",
+                "method", "dt", "family", "family_values", "window_lo", "window_hi")
+
+    def settings(self):
+        """Every setting of the view (what the URL holds)."""
+        out = {k: getattr(self, k) for k in self._inputs()}
+        out["values"] = out.pop("family_values")
+        out["x_axis"] = self.x_axis
+        return out
+
+    def _current(self):
+        return {k: getattr(self, k) for k in self._inputs()}
+
+    def explore_kwargs(self, s=None):
+        """The arguments of rpam.explore for settings ``s`` (default: the current ones)."""
+        s = s or self._current()
+        fam = None if s["family"] == "none" else s["family"]
+        vals = ()
+        if fam:
+            vals, err = query.parse_values(s["family_values"])
+            if err:
+                raise rpam.ParameterError("values", s["family_values"], err)
+        return dict(
+            phi=s["phi"], h=s["h"], theta0=s["theta0"], A=s["A"], omega=s["omega"],
+            t_end=s["t_end"], rotation=s["rotation"] if s["duration"] == "rotation" else None,
+            method=s["method"], dt=s["dt"] if s["method"] == "euler" else None,
+            family=fam, values=vals, window=(s["window_lo"], s["window_hi"]),
+        )
+
+    @staticmethod
+    def _explore(s, kwargs):
+        return rpam.explore([m for m in MODEL_ORDER if m in s["models"]], **kwargs)
+
+    @property
+    def view(self):
+        """The last good rpam.Exploration (what the plots show)."""
+        return self._view
+
+    # --- one solve per change -----------------------------------------------------------
+    @staticmethod
+    def _control_of(err, kwargs, duration):
+        name = err.name
+        if kwargs.get("family") and name == kwargs["family"]:
+            return "values"
+        if name == "t_end" and duration == "rotation":
+            return "rotation"
+        if name == "phi, h, theta0":
+            return "values"
+        return name if name in CONTROLS else "other"
+
+    def _solve(self):
+        """rpam.explore once for the current settings. On success every output is updated;
+        on error the solver's message is shown next to its control and the last good plots
+        are kept."""
+        kwargs = {}
+        try:
+            kwargs = self.explore_kwargs()
+            view = self._explore(self._current(), kwargs)
+        except rpam.ParameterError as err:
+            self._show_messages({self._control_of(err, kwargs, self.duration): str(err)})
+            return False
+        except Exception as err:  # never a traceback in the page; the log keeps it
+            log.exception("explore failed")
+            self._show_messages({"other": f"Could not compute this view ({type(err).__name__}: "
+                                          f"{err}); the last good plots are kept."})
+            return False
+        self._show_messages({})
+        self._publish(view)
+        return True
+
+    def _publish(self, view):
+        self._view = view
+        self.figures.update(view, self.x_axis)
+        self.figures.update_cursor(view, self._cursor_time(), self.x_axis)
+        self._update_readouts()
+        self._update_csv_choices()
+        self._update_url()
+
+    def _load_query(self, args):
+        """Settings from a link. Text that is no number is reported by query.read, values out
+        of range by the solver; each bad setting falls back to its default (the widgets
+        never see it), then the view is solved."""
+        objects = {"models": list(MODEL_ORDER), "duration": self.param.duration.objects,
+                   "method": self.param.method.objects, "family": self.param.family.objects,
+                   "x_axis": self.param.x_axis.objects}
+        got, text_messages = query.read(args, objects)
+        if "values" in got:
+            got["family_values"] = got.pop("values")
+        messages = {}
+
+        def add(control, msg):
+            messages[control] = (messages[control] + " " if control in messages else "") + msg
+
+        for key, msg in text_messages.items():
+            add({"window_lo": "window", "window_hi": "window", "duration": "t_end",
+                 "x_axis": "url"}.get(key, key), msg)
+        s = self._current()
+        s.update({k: v for k, v in got.items() if k in s})
+        if s["family"] != "none" and "family_values" not in got:
+            s["family_values"] = DEFAULT_VALUES[s["family"]]
+        defaults = {k: self.param[k].default for k in s}
+        view = None
+        for _ in range(2 * len(s)):
+            kwargs = {}
+            try:
+                kwargs = self.explore_kwargs(s)
+                view = self._explore(s, kwargs)
+                break
+            except rpam.ParameterError as err:
+                control = self._control_of(err, kwargs, s["duration"])
+                names = [n for n in _RESET.get(control, (control,)) if n in s and s[n] != defaults[n]]
+                if not names:  # nothing left to blame: every setting back to its default
+                    names = list(s)
+                s.update({n: defaults[n] for n in names})
+                add(control, f"From the link: {err}. Using the default instead.")
+        if view is None:  # pragma: no cover - the defaults always solve
+            s = dict(defaults)
+            view = self._explore(s, self.explore_kwargs(s))
+        if "x_axis" in got:
+            s["x_axis"] = got["x_axis"]
+        self.param.update(**s)
+        self._show_messages(messages)
+        self._publish(view)
+
+    def _on_input(self, *events):
+        if self._busy:
+            return
+        self._busy = True
+        try:
+            for e in events:
+                if e.name == "family" and e.new != "none" and e.new != e.old:
+                    # a sensible default list for the newly varied parameter
+                    self.family_values = DEFAULT_VALUES[e.new]
+            self._solve()
+        finally:
+            self._busy = False
+
+    def _on_display(self, *events):
+        if self._view is not None:
+            self.figures.update(self._view, self.x_axis)
+            self.figures.update_cursor(self._view, self._cursor_time(), self.x_axis)
+            self._update_url()
+
+    def _cursor_time(self):
+        if self._view is None:
+            return 0.0
+        return self._view.params["t_end"] * self.cursor / CURSOR_STEPS
+
+    def _on_cursor(self, *events):
+        if self._view is not None:
+            t = self._cursor_time()
+            self.figures.update_cursor(self._view, t, self.x_axis)
+            self._update_cursor_readout(t)
+
+    # --- outputs ------------------------------------------------------------------------------
+    def _show_messages(self, messages):
+        for c, pane in self._messages.items():
+            text = messages.get(c, "")
+            pane.object = text
+            pane.visible = bool(text)
+
+    def _update_readouts(self):
+        v = self._view
+        lo, hi = v.params["window"]
+        lines = [f"**Averaged i over {lo:g}°–{hi:g}° of rotation** (rpam.window_mean_i)", ""]
+        for m, rows in v.mean_i.items():
+            title = rpam.MODELS[m].title
+            for value, mean, msg in rows:
+                who = title if value is None else f"{title}, {family_text(v.family, value)}"
+                if mean is not None:
+                    lines.append(f"- {who}: ⟨i⟩ = {mean:.4f}°")
+                elif m != "free-rotating":
+                    lines.append(f"- {who}: no average — {msg}")
+        if not v.mean_i:
+            lines.append("- no model shown")
+        self._readout.object = "\n".join(lines)
+        notes = "\n\n".join(v.notes)
+        self._notes.object = notes
+        self._notes.visible = bool(notes)
+        self._status.object = (
+            f"Solved: t_end = {_fmt(v.params['t_end'])} s, "
+            f"{sum(len(b) for b in v.curves.values())} curve(s), "
+            f"total rotation of θ_D {float(rpam.rotation_of(v.flow)[-1]):.6g}°."
+        )
+        self._update_cursor_readout(self._cursor_time())
+
+    def _update_cursor_readout(self, t):
+        s = rpam.state_at(self._view.flow, t)
+        self._cursor_readout.object = (
+            f"t = {s['t']:.4g} s, θ_D = {s['theta_D']:.4g}°, θ_E = {s['theta_E']:.4g}°, "
+            f"E = ({s['E_alpha']:.4g}, {s['E_beta']:.4g}), D = ({s['D_alpha']:.4g}, {s['D_beta']:.4g}) 1/s"
+        )
+
+    def _update_csv_choices(self):
+        shown = [m for m in MODEL_ORDER if m in self._view.curves]
+        objs = shown or list(MODEL_ORDER)
+        self.param.csv_model.objects = objs
+        if self.csv_model not in objs:
+            self.csv_model = objs[0]
+        self._download.filename = self._csv_filename()
+
+    def _csv_filename(self):
+        v = self._view
+        name = f"rpam-{self.csv_model}"
+        if v is not None and self.csv_model in v.curves and len(v.curves[self.csv_model]) > 1:
+            name += f"-{v.family}-family"
+        return name + ".csv"
+
+    def csv_text(self, model=None):
+        """The solver's CSV of what is plotted for ``model`` (the family in one file)."""
+        model = model or self.csv_model
+        if self._view is None or model not in self._view.curves:
+            return ""
+        return self._view.to_csv(model)
+
+    def _csv_download(self):
+        self._download.filename = self._csv_filename()
+        return io.StringIO(self.csv_text())
+
+    def _update_url(self):
+        loc = pn.state.location if _served() else None
+        if loc is None:
+            return
+        search = query.write(self.settings())
+        if loc.search != search:
+            loc.search = search
+
+    def apply_preset(self, name):
+        """Set every parameter a preset of rpam.PRESETS names (one solve follows)."""
+        p = rpam.get_preset(name)
+        update = {"models": [m for m in MODEL_ORDER if m in p["models"]], "duration": "t_end",
+                  "method": p.get("method", "adaptive")}
+        for key in ("phi", "h", "theta0", "A", "omega", "t_end"):
+            if key in p:
+                update[key] = float(p[key])
+        if "family" in p:
+            update["family"] = p["family"]
+            update["family_values"] = ", ".join(f"{v:g}" for v in p["values"])
+        else:
+            update["family"] = "none"
+        self._busy = True
+        try:
+            self.param.update(**update)
+        finally:
+            self._busy = False
+        ok = self._solve()
+        self._caption.object = preset_caption(p)
+        return ok
+
+    def _release(self, session_context=None):
+        """Session closed: drop the results and the plotted data held for it."""
+        self._view = None
+        self.figures.release()
+
+    # --- layout ---------------------------------------------------------------------------
+    def _build_widgets(self):
+        W = pn.widgets
+        self._w = {}
+        sl = dict(width=300)
+        self._w["models"] = W.CheckBoxGroup.from_param(self.param.models, inline=False)
+        for name in ("phi", "h", "theta0"):
+            w = W.EditableFloatSlider.from_param(self.param[name], **sl)
+            _no_debounce(w)
+            self._w[name] = w
+        for name in ("A", "omega", "t_end", "rotation", "dt", "window_lo", "window_hi"):
+            w = W.FloatInput.from_param(self.param[name], **sl)
+            _no_debounce(w)
+            self._w[name] = w
+        self._w["duration"] = W.RadioButtonGroup.from_param(self.param.duration, **sl)
+        self._w["method"] = W.RadioButtonGroup.from_param(self.param.method, **sl)
+        self._w["family"] = W.Select.from_param(self.param.family, **sl)
+        self._w["values"] = W.TextInput.from_param(self.param.family_values, **sl)
+        self._w["x_axis"] = W.RadioButtonGroup.from_param(self.param.x_axis, **sl)
+        self._w["cursor"] = W.Player.from_param(self.param.cursor, start=0, end=CURSOR_STEPS,
+                                                interval=80, loop_policy="loop", width=300,
+                                                show_value=False, scale_buttons=0.7)
+        self._w["csv_model"] = W.Select.from_param(self.param.csv_model, **sl)
+        self._download = W.FileDownload(callback=self._csv_download, filename="rpam.csv",
+                                        label="Download CSV of what is plotted", color="primary",
+                                        width=300, css_classes=["rpam-download"])
+        self._w["csv_model"].param.watch(lambda e: setattr(self._download, "filename",
+                                                           self._csv_filename()), "value")
+        self._preset_buttons = []
+        for name in PRESET_NAMES:
+            p = rpam.PRESETS[name]
+            b = W.Button(label=p["title"], width=62, margin=(2, 2), css_classes=[f"preset-{name}"])
+            b.on_click(lambda e, n=name: self.apply_preset(n))
+            self._preset_buttons.append(b)
+
+    def _with_message(self, *controls, widgets=()):
+        items = [self._w[w] for w in widgets]
+        items += [self._messages[c] for c in controls]
+        return items
+
+    def __panel__(self):
+        m = self._messages
+        sidebar = pn.Column(
+            pn.pane.Markdown("### Models"), self._w["models"], m["models"],
+            pn.pane.Markdown("### Material"),
+            self._w["phi"], m["phi"], self._w["h"], m["h"], self._w["theta0"], m["theta0"],
+            pn.pane.Markdown("### Designed field (eq 8)"),
+            self._w["A"], m["A"], self._w["omega"], m["omega"],
+            pn.pane.Markdown("### Duration and integration"),
+            self._w["duration"], self._w["t_end"], m["t_end"], self._w["rotation"], m["rotation"],
+            self._w["method"], m["method"], self._w["dt"], m["dt"],
+            pn.pane.Markdown("### Curve family"),
+            self._w["family"], m["family"], self._w["values"], m["values"],
+            pn.pane.Markdown("### Readout window"),
+            self._w["window_lo"], self._w["window_hi"], m["window"],
+            pn.pane.Markdown("### Download"),
+            self._w["csv_model"], self._download,
+            width=340, scroll=False,
+        )
+        presets = pn.Column(
+            pn.pane.Markdown("**Presets — the paper's figures:**", margin=(0, 10)),
+            pn.Row(*self._preset_buttons),
+            self._caption,
+        )
+        main = pn.Column(
+            pn.pane.Markdown("## RPAM explorer — Jiang & Harris, double-shearing type models", margin=(0, 10)),
+            presets, m["url"], m["other"], self._notes,
+            pn.Row(pn.Column(pn.pane.Markdown("**Time cursor**", margin=(0, 10)), self._w["cursor"]),
+                   pn.Column(self._w["x_axis"], self._cursor_readout)),
+            pn.Row(pn.pane.Bokeh(self.figures.strain, sizing_mode="stretch_width"),
+                   pn.pane.Bokeh(self.figures.theta, sizing_mode="stretch_width"),
+                   sizing_mode="stretch_width"),
+            pn.Row(pn.pane.Bokeh(self.figures.dev, sizing_mode="stretch_width"),
+                   pn.Column(self._readout, self._status, width=420),
+                   sizing_mode="stretch_width"),
+            sizing_mode="stretch_width",
+        )
+        return pn.Row(sidebar, main, sizing_mode="stretch_width")
+
+
+#: Settings reset together when the solver blames a control (a link's values).
+_RESET = {"window": ("window_lo", "window_hi"), "rotation": ("rotation", "duration"),
+          "dt": ("dt", "method"), "values": ("family_values", "family"), "other": ()}
+
+
+def _served():
+    """True inside a served session (not in tests that build an Explorer directly)."""
+    return pn.state.curdoc is not None and pn.state.curdoc.session_context is not None
+
+
+def preset_caption(p):
+    """One line under the preset buttons: the figure, what it shows, and where it is checked."""
+    sec = p.get("section", "")
+    return (f"**{p['title']}** — {p['caption']}. (Paper §{sec}; see REPRODUCTION.md §{sec}.)")
+
+
+def _no_debounce(widget):
+    """Handle this widget's browser changes at once instead of after Panel's 50 ms debounce.
+
+    Panel delays each browser-side change by ``Syncable._debounce`` (50 ms) to coalesce
+    bursts; changes arriving while one is handled are merged anyway, and a solve here takes
+    ~10-30 ms, so the delay only adds latency (../shared/PERFORMANCE-NOTES.md). Private
+    attribute of Panel 1.x, set per instance; harmless if a later Panel drops it.
+    """
+    parts = [widget]
+    for attr in ("_slider", "_value_edit"):
+        if hasattr(widget, attr):
+            parts.append(getattr(widget, attr))
+    for w in parts:
+        w._debounce = 0

@@ -1,0 +1,303 @@
+"""The explorer's three Bokeh figures, built once per session and updated in place.
+
+Every number drawn comes from an :class:`rpam.Exploration` (and :func:`rpam.state_at` for
+the time cursor): this module only arranges the solver's arrays into column data.
+Updating replaces ``ColumnDataSource.data`` (and a few label texts); the figures and their
+ranges are never rebuilt, so a user's zoom is kept until they press reset.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from bokeh.models import ColumnDataSource, HoverTool, Legend, LegendItem, Span, Title
+from bokeh.palettes import Blues256, Greens256, Oranges256, Purples256, linear_palette
+from bokeh.plotting import figure
+
+import rpam
+
+#: Drawing order of the models and their colours (base colour, palette of a family).
+MODEL_ORDER = ("double-shearing", "revised-double-shearing", "cosserat", "coaxial", "free-rotating")
+COLOURS = {
+    "double-shearing": ("#1f5fa8", Blues256),
+    "revised-double-shearing": ("#d95f02", Oranges256),
+    "cosserat": ("#1b8a3a", Greens256),
+    "coaxial": ("#222222", None),
+    "free-rotating": ("#7b5ea7", Purples256),
+}
+SYMBOLS = {"theta0": "θ_T⁰ [°]", "phi": "φ [°]", "h": "h [-]"}
+_UNITS = {"theta0": ("θ_T⁰", "°"), "phi": ("φ", "°"), "h": ("h", "")}
+
+
+def family_text(name, value):
+    """'θ_T⁰ = 22.5°', 'φ = 10°', 'h = 1.5'."""
+    sym, unit = _UNITS[name]
+    return f"{sym} = {value:g}{unit}"
+X_AXES = {"t": "t [s]", "theta_D": "θ_D [°]"}
+
+
+def shades(model, n):
+    """n colours for the curves of one model: its base colour, or dark-to-light shades."""
+    base, pal = COLOURS[model]
+    if n <= 1 or pal is None:
+        return [base] * n
+    # palettes run dark (index 0) to light (255); keep the readable dark three quarters
+    return list(linear_palette(pal[:190], n))
+
+
+def _empty_lines():
+    return {"xs": [], "ys": [], "color": [], "value": [], "label": []}
+
+
+def _empty_patches():
+    return {"xs": [], "ys": [], "color": [], "value": [], "label": []}
+
+
+def _polygon(x, lower, upper):
+    x = np.asarray(x, dtype=float)
+    return np.concatenate([x, x[::-1]]), np.concatenate([np.asarray(upper), np.asarray(lower)[::-1]])
+
+
+def _masked(a):
+    """A masked array as floats with NaN where masked (Bokeh draws a gap there)."""
+    return np.ma.filled(np.ma.asarray(a, dtype=float), np.nan)
+
+
+def curve_label(view, model, r):
+    spec = rpam.MODELS[model]
+    if view.family and rpam.depends_on(model, view.family) and len(view.curves[model]) > 1:
+        return f"{spec.title}, {family_text(view.family, r.params[view.family])}"
+    return spec.title
+
+
+def theta_data(view, model):
+    """Column data of the theta_T - theta_D plot for one model (lines, or band polygons)."""
+    batch = view.curves.get(model)
+    if batch is None:
+        return _empty_lines()
+    cols = shades(model, len(batch))
+    out = _empty_lines()
+    for r, c in zip(batch, cols):
+        if r.is_band:
+            x, y = _polygon(r.theta_D, r.theta_T_lower, r.theta_T_upper)
+        else:
+            x, y = np.asarray(r.theta_D), _masked(r.theta_T)
+        out["xs"].append(x)
+        out["ys"].append(y)
+        out["color"].append(c)
+        out["value"].append(_family_value(view, model, r))
+        out["label"].append(curve_label(view, model, r))
+    return out
+
+
+def _family_value(view, model, r):
+    if view.family and rpam.depends_on(model, view.family):
+        return float(r.params[view.family])
+    return float("nan")
+
+
+def _x(r, x_axis):
+    return np.asarray(r.t if x_axis == "t" else r.theta_D)
+
+
+def i_data(view, model, x_axis):
+    """Column data of the i plot for one model (lines, or the band's +/- phi/2 polygons)."""
+    batch = view.curves.get(model)
+    if batch is None:
+        return _empty_lines()
+    cols = shades(model, len(batch))
+    out = _empty_lines()
+    for r, c in zip(batch, cols):
+        if r.is_band:
+            lo, hi = rpam.band_deviation(r)
+            x, y = _polygon(_x(r, x_axis), lo, hi)
+        else:
+            x, y = _x(r, x_axis), _masked(r.i)
+        out["xs"].append(x)
+        out["ys"].append(y)
+        out["color"].append(c)
+        out["value"].append(_family_value(view, model, r))
+        out["label"].append(curve_label(view, model, r))
+    return out
+
+
+def bounds_data(view, x_axis):
+    """The +/- phi/2 bounds of i (free-rotating band, eq 23) as dashed lines."""
+    out = _empty_lines()
+    for r in view.bounds:
+        lo, hi = rpam.band_deviation(r)
+        x = _x(r, x_axis)
+        label = f"±φ/2, φ = {r.params['phi']:g}°"
+        for y in (lo, hi):
+            out["xs"].append(x)
+            out["ys"].append(np.asarray(y))
+            out["color"].append("#888888")
+            out["value"].append(float(r.params["phi"]))
+            out["label"].append(label)
+    return out
+
+
+def strain_data(view):
+    r = view.flow
+    return {
+        "E": {"x": np.asarray(r.E_alpha), "y": np.asarray(r.E_beta)},
+        "D": {"x": np.asarray(r.D_alpha), "y": np.asarray(r.D_beta)},
+    }
+
+
+def cursor_data(view, t, x_axis):
+    """Markers at time t: the strain-path points, and every curve's (theta_D, theta_T), (x, i)."""
+    s = rpam.state_at(view.flow, t)
+    strain = {"x": [s["E_alpha"], s["D_alpha"]], "y": [s["E_beta"], s["D_beta"]],
+              "color": ["#000000", "#b22222"], "label": ["E", "D"]}
+    th = {"x": [], "y": [], "color": []}
+    ii = {"x": [], "y": [], "color": []}
+    for model in MODEL_ORDER:
+        batch = view.curves.get(model)
+        if batch is None or model == "free-rotating":
+            continue
+        for r, c in zip(batch, shades(model, len(batch))):
+            v = rpam.state_at(r, t)
+            if v["theta_T"] is None:
+                continue
+            th["x"].append(v["theta_D"])
+            th["y"].append(v["theta_T"])
+            th["color"].append(c)
+            ii["x"].append(v["t"] if x_axis == "t" else v["theta_D"])
+            ii["y"].append(v["i"])
+            ii["color"].append(c)
+    x_now = s["t"] if x_axis == "t" else s["theta_D"]
+    return strain, th, ii, s["theta_D"], x_now, s
+
+
+class Figures:
+    """The three figures of one session and their data sources (named, for the browser tests)."""
+
+    def __init__(self):
+        tools = "pan,wheel_zoom,box_zoom,reset,save"
+        common = dict(tools=tools, sizing_mode="stretch_width", height=380,
+                      output_backend="canvas", toolbar_location="above")
+        # --- strain path ---
+        self.strain = figure(title="Strain path (eq 13): E circle and D circle", match_aspect=True,
+                             x_axis_label="E_α [-],  D_α [1/s]", y_axis_label="E_β [-],  D_β [1/s]",
+                             **common)
+        self.src_E = ColumnDataSource({"x": [], "y": []}, name="strain-E")
+        self.src_D = ColumnDataSource({"x": [], "y": []}, name="strain-D")
+        self.src_strain_now = ColumnDataSource({"x": [], "y": [], "color": [], "label": []},
+                                               name="strain-cursor")
+        rE = self.strain.line("x", "y", source=self.src_E, line_width=2, color="#000000")
+        rD = self.strain.line("x", "y", source=self.src_D, line_width=2, color="#b22222",
+                              line_dash="dashed")
+        self.strain.scatter("x", "y", source=self.src_strain_now, size=11, color="color",
+                            line_color="white")
+        self.strain.add_layout(Legend(items=[
+            LegendItem(label="E_α–E_β (strain)", renderers=[rE]),
+            LegendItem(label="D_α–D_β (strain rate)", renderers=[rD]),
+        ], location="top_right"))
+
+        # --- theta_T against theta_D ---
+        self.theta = figure(title="θ_T against θ_D", x_axis_label="θ_D [°]",
+                            y_axis_label="θ_T [°]", **common)
+        # --- i against t or theta_D ---
+        self.dev = figure(title="Deviation i = θ_D − θ_T", x_axis_label=X_AXES["t"],
+                          y_axis_label="i [°]", **common)
+        self.src_bounds = ColumnDataSource(_empty_lines(), name="i-bounds")
+        rb = self.dev.multi_line("xs", "ys", source=self.src_bounds, line_color="color",
+                                 line_dash="dashed", line_width=1.2)
+        self.src_theta = {}
+        self.src_i = {}
+        self.r_theta = {}
+        self.r_i = {}
+        for m in MODEL_ORDER:
+            self.src_theta[m] = ColumnDataSource(_empty_lines(), name=f"theta-{m}")
+            self.src_i[m] = ColumnDataSource(_empty_lines(), name=f"i-{m}")
+            if m == "free-rotating":
+                self.r_theta[m] = self.theta.patches("xs", "ys", source=self.src_theta[m],
+                                                     fill_color="color", fill_alpha=0.18,
+                                                     line_color="color", line_alpha=0.5)
+                self.r_i[m] = self.dev.patches("xs", "ys", source=self.src_i[m], fill_color="color",
+                                               fill_alpha=0.18, line_color="color", line_alpha=0.5)
+            else:
+                dash = "dotted" if m == "coaxial" else "solid"
+                self.r_theta[m] = self.theta.multi_line("xs", "ys", source=self.src_theta[m],
+                                                        line_color="color", line_width=2,
+                                                        line_dash=dash)
+                self.r_i[m] = self.dev.multi_line("xs", "ys", source=self.src_i[m],
+                                                  line_color="color", line_width=2, line_dash=dash)
+        for fig, rends in ((self.theta, self.r_theta), (self.dev, self.r_i)):
+            fig.add_tools(HoverTool(renderers=list(rends.values()), tooltips=[("", "@label")]))
+        self.theta_legend = Legend(items=[], location="top_right", click_policy="hide")
+        self.i_legend = Legend(items=[LegendItem(label="±φ/2 (free-rotating bounds)", renderers=[rb])],
+                               location="top_right", click_policy="hide")
+        self.theta.add_layout(self.theta_legend)
+        self.dev.add_layout(self.i_legend)
+        self._rb = rb
+        # --- the time cursor ---
+        self.src_theta_now = ColumnDataSource({"x": [], "y": [], "color": []}, name="theta-cursor")
+        self.src_i_now = ColumnDataSource({"x": [], "y": [], "color": []}, name="i-cursor")
+        self.theta.scatter("x", "y", source=self.src_theta_now, size=10, color="color",
+                           line_color="white")
+        self.dev.scatter("x", "y", source=self.src_i_now, size=10, color="color", line_color="white")
+        self.span_theta = Span(location=0, dimension="height", line_color="#999999", line_dash="dotted")
+        self.span_i = Span(location=0, dimension="height", line_color="#999999", line_dash="dotted")
+        self.theta.add_layout(self.span_theta)
+        self.dev.add_layout(self.span_i)
+        # --- "no real solution" and other notes, drawn on the plots themselves ---
+        self.note_theta = Title(text="", text_font_size="11px", text_color="#8b0000",
+                                text_font_style="normal")
+        self.note_i = Title(text="", text_font_size="11px", text_color="#8b0000",
+                            text_font_style="normal")
+        self.theta.add_layout(self.note_theta, "above")
+        self.dev.add_layout(self.note_i, "above")
+
+    # --- updates in place -------------------------------------------------------------------
+    def update(self, view, x_axis="t"):
+        """New data for every source from one exploration (the figures are kept)."""
+        s = strain_data(view)
+        self.src_E.data = s["E"]
+        self.src_D.data = s["D"]
+        for m in MODEL_ORDER:
+            self.src_theta[m].data = theta_data(view, m)
+            self.src_i[m].data = i_data(view, m, x_axis)
+        self.src_bounds.data = bounds_data(view, x_axis)
+        items = []
+        for m in MODEL_ORDER:
+            if m in view.curves:
+                label = rpam.MODELS[m].title
+                n = len(view.curves[m])
+                if n > 1:
+                    vals = [r.params[view.family] for r in view.curves[m]]
+                    label += f" ({SYMBOLS[view.family]} {min(vals):g}…{max(vals):g}, dark→light)"
+                items.append(LegendItem(label=label, renderers=[self.r_theta[m]]))
+        self.theta_legend.items = items
+        self.i_legend.items = [LegendItem(label="±φ/2 (free-rotating bounds)", renderers=[self._rb])] + [
+            LegendItem(label=it.label, renderers=[self.r_i[m]])
+            for it, m in zip(items, [m for m in MODEL_ORDER if m in view.curves])
+        ]
+        self.dev.xaxis.axis_label = X_AXES[x_axis]
+        note = "\n".join(_short_note(n) for n in view.notes)
+        self.note_theta.text = note
+        self.note_i.text = note
+
+    def update_cursor(self, view, t, x_axis="t"):
+        strain, th, ii, td, x_now, _ = cursor_data(view, t, x_axis)
+        self.src_strain_now.data = strain
+        self.src_theta_now.data = th
+        self.src_i_now.data = ii
+        self.span_theta.location = td
+        self.span_i.location = x_now
+
+    def release(self):
+        for src in self.sources():
+            src.data = {k: [] for k in src.data}
+
+    def sources(self):
+        return [self.src_E, self.src_D, self.src_strain_now, self.src_bounds, self.src_theta_now,
+                self.src_i_now, *self.src_theta.values(), *self.src_i.values()]
+
+
+def _short_note(note):
+    title, _, msg = note.partition(": ")
+    if "no real solution" in msg:
+        n = msg.split(" samples masked")[0]
+        return f"{title}: no real solution at {n} samples (gaps) — |2 sin φ cos 2ωt| > 1, φ > 30°"
+    return note

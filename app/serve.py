@@ -1,0 +1,11 @@
+"""Serve the rpam explorer: ``python app/serve.py`` (see rpam_explorer/serving.py)."""
+
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from rpam_explorer.serving import main  # noqa: E402
+
+if __name__ == "__main__":
+    sys.exit(main())

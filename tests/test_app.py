@@ -1,0 +1,200 @@
+"""The explorer's logic without a server: state in, the data the plots read out.
+
+The Explorer is built directly (as a served session builds it); the Bokeh sources it
+fills are what the browser draws, so checking them checks the plots.
+"""
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import rpam
+
+APP = Path(__file__).resolve().parents[1] / "app"
+sys.path.insert(0, str(APP))
+
+pytest.importorskip("panel")
+from rpam_explorer import Explorer, query  # noqa: E402
+from rpam_explorer.explorer import PRESET_NAMES  # noqa: E402
+from rpam_explorer.plots import MODEL_ORDER  # noqa: E402
+
+
+@pytest.fixture
+def ex():
+    return Explorer()
+
+
+def ys(ex, model, k=0, plot="theta"):
+    src = (ex.figures.src_theta if plot == "theta" else ex.figures.src_i)[model]
+    return np.asarray(src.data["ys"][k], dtype=float)
+
+
+def test_defaults_are_the_papers_section_4(ex):
+    assert ex.phi == 35.0 and ex.h == 2.0 and ex.theta0 == 45.0 and ex.t_end == 20.0
+    assert ex.A == pytest.approx(0.04 * math.pi) and ex.omega == pytest.approx(0.1 * math.pi)
+    assert set(ex.view.curves) == set(MODEL_ORDER)
+
+
+def test_plots_read_the_solvers_arrays(ex):
+    ds = rpam.solve("double-shearing", phi=35.0)
+    assert np.array_equal(ys(ex, "double-shearing"), ds.theta_T.filled(np.nan))
+    assert np.array_equal(ex.figures.src_theta["double-shearing"].data["xs"][0], ds.theta_D)
+    assert np.array_equal(ys(ex, "double-shearing", plot="i"), ds.i.filled(np.nan))
+    assert np.array_equal(ex.figures.src_E.data["x"], ds.E_alpha)
+    assert np.array_equal(ex.figures.src_D.data["y"], ds.D_beta)
+    # Cosserat at phi = 35: gaps (NaN) where there is no real solution, and a note on the plot
+    cs = rpam.solve("cosserat", phi=35.0)
+    y = ys(ex, "cosserat")
+    assert np.array_equal(np.isnan(y), ~cs.valid)
+    assert "no real solution" in ex.figures.note_theta.text
+    assert "no real solution" in ex.figures.note_i.text
+    # the band and its +/- phi/2 bounds
+    fr = rpam.solve("free-rotating", phi=35.0)
+    assert np.allclose(np.max(ys(ex, "free-rotating", plot="i")), 17.5)
+    assert np.array_equal(ys(ex, "free-rotating")[: fr.t.size], fr.theta_T_upper)
+
+
+def test_a_change_is_one_solve_updating_every_plot_in_place(ex, monkeypatch):
+    sources = ex.figures.sources()
+    figs = (ex.figures.strain, ex.figures.theta, ex.figures.dev)
+    before = ys(ex, "revised-double-shearing").copy()
+    calls = []
+    real = rpam.explore
+    monkeypatch.setattr(rpam, "explore", lambda *a, **k: calls.append(1) or real(*a, **k))
+    ex.phi = 30.0
+    assert len(calls) == 1
+    assert ex.figures.sources() == sources  # same objects, new data
+    assert (ex.figures.strain, ex.figures.theta, ex.figures.dev) == figs
+    after = ys(ex, "revised-double-shearing")
+    assert not np.array_equal(before, after)
+    assert np.array_equal(after, rpam.solve("revised-double-shearing", phi=30.0, h=2.0).theta_T)
+
+
+def test_invalid_entry_shows_the_solvers_message_and_keeps_the_plot(ex):
+    before = ys(ex, "double-shearing").copy()
+    ex.phi = 95.0
+    with pytest.raises(rpam.ParameterError) as e:
+        rpam.solve("double-shearing", phi=95.0)
+    assert ex._messages["phi"].visible and ex._messages["phi"].object == str(e.value)
+    assert np.array_equal(ys(ex, "double-shearing"), before)
+    ex.phi = 30.0
+    assert not ex._messages["phi"].visible
+    ex.h = -3.0
+    assert ex._messages["h"].visible and "h = -3.0" in ex._messages["h"].object
+    ex.h = 2.0
+    ex.family = "theta0"
+    ex.family_values = "0, banana"
+    assert ex._messages["values"].visible and "banana" in ex._messages["values"].object
+    ex.family_values = "0, 4000"
+    assert "theta0" in ex._messages["values"].object
+
+
+def test_csv_is_the_solvers_text(ex):
+    ex.param.update(phi=28.0, theta0=10.0)
+    assert ex.csv_text("double-shearing") == rpam.solve("double-shearing", phi=28.0, theta0=10.0).to_csv()
+    assert ex.csv_text("revised-double-shearing") == rpam.solve(
+        "revised-double-shearing", phi=28.0, h=2.0, theta0=10.0).to_csv()
+    ex.family = "theta0"
+    ex.family_values = "0, 45, 90"
+    text = ex.csv_text("double-shearing")
+    assert text == rpam.solve_batch("double-shearing", phi=28.0, theta0=[0.0, 45.0, 90.0]).to_csv(vary="theta0")
+    meta, cols = rpam.read_csv(text)
+    assert sorted(set(cols["theta0_deg"])) == [0.0, 45.0, 90.0]
+    assert len(meta["commands"]) == 3
+    assert ex._csv_filename() == "rpam-double-shearing-theta0-family.csv"
+
+
+def test_euler_and_rotation_duration(ex):
+    ex.param.update(method="euler", dt=2e-4)
+    r = ex.view.result("double-shearing")
+    assert r.method == "euler" and r.stats.dt == 2e-4
+    assert ex.csv_text("double-shearing") == rpam.solve(
+        "double-shearing", phi=35.0, method="euler", dt=2e-4).to_csv()
+    ex.param.update(method="adaptive", duration="rotation", rotation=720.0)
+    assert ex.view.params["t_end"] == rpam.t_end_for_rotation(720.0, ex.omega)
+    assert float(rpam.rotation_of(ex.view.flow)[-1]) == pytest.approx(720.0)
+
+
+@pytest.mark.parametrize("name", PRESET_NAMES)
+def test_presets_set_what_they_claim(ex, name):
+    p = rpam.get_preset(name)
+    assert ex.apply_preset(name)
+    assert set(ex.models) == set(p["models"])
+    for key in ("phi", "h", "theta0", "A", "omega", "t_end"):
+        if key in p:
+            assert getattr(ex, key) == pytest.approx(p[key]), key
+    if "family" in p:
+        assert ex.family == p["family"]
+        assert list(ex.view.values) == list(p["values"])
+        for m in p["models"]:
+            if rpam.depends_on(m, p["family"]):
+                assert [r.params[p["family"]] for r in ex.view.curves[m]] == list(p["values"])
+    else:
+        assert ex.family == "none"
+    assert p["caption"] in ex._caption.object
+    assert f"see REPRODUCTION.md §{p['section']}" in ex._caption.object
+
+
+def test_readout_is_window_mean_i(ex):
+    ex.param.update(window_lo=120.0, window_hi=300.0)
+    r = rpam.solve("revised-double-shearing", phi=35.0, h=2.0)
+    mean = rpam.window_mean_i(r, (120.0, 300.0))
+    assert f"{mean:.4f}°" in ex._readout.object
+
+
+def test_time_cursor_moves_the_markers(ex):
+    ex.cursor = 50
+    t = ex.view.params["t_end"] * 50 / 200
+    r = rpam.solve("double-shearing", phi=35.0)
+    s = rpam.state_at(r, t)
+    assert s["theta_T"] in ex.figures.src_theta_now.data["y"]
+    assert ex.figures.src_strain_now.data["x"][0] == s["E_alpha"]
+    assert ex.figures.span_i.location == s["t"]
+
+
+def test_url_round_trip_restores_every_setting():
+    a = Explorer()
+    a.param.update(phi=27.5, h=3.25, theta0=10.0, family="theta0", family_values="0, 30",
+                   models=["double-shearing", "coaxial"], x_axis="theta_D")
+    search = query.write(a.settings())
+    from urllib.parse import parse_qs
+    args = {k: [v.encode() for v in vs] for k, vs in parse_qs(search[1:]).items()}
+    assert set(args) == set(query.KEYS)
+    b = Explorer(session_args=args)
+    assert b.settings() == a.settings()
+    assert not any(m.visible for m in b._messages.values())
+
+
+@pytest.mark.parametrize("key,raw", [
+    ("phi", "nan"), ("phi", "abc"), ("phi", "1e999"), ("phi", "1e308"), ("phi", "-4"),
+    ("theta0", "1e300"), ("h", "-7"), ("A", "0"), ("t_end", "-1"), ("dt", "0"), ("models", "xx"),
+    ("family", "zeta"), ("values", "1,,x"), ("window_lo", "900"), ("zzz", "1"), ("phi", "9" * 600),
+])
+def test_hostile_link_values_give_a_message_and_safe_values(key, raw):
+    args = {key: [raw.encode()]}
+    if key == "dt":
+        args["method"] = [b"euler"]
+    b = Explorer(session_args=args)
+    assert b.view is not None  # a view was solved
+    shown = [m.object for m in b._messages.values() if m.visible]
+    if key == "window_lo":
+        assert "window" in b._readout.object
+    else:
+        assert shown, f"no message for {key}={raw}"
+    for name in ("phi", "h", "theta0", "A", "omega", "t_end", "dt"):
+        assert math.isfinite(getattr(b, name))
+    assert b.phi == 35.0 or key != "phi"
+
+
+def test_sessions_do_not_share_state():
+    a, b = Explorer(), Explorer()
+    a.phi = 20.0
+    assert b.phi == 35.0
+    assert a.figures.src_theta["double-shearing"] is not b.figures.src_theta["double-shearing"]
+    assert not np.array_equal(ys(a, "double-shearing"), ys(b, "double-shearing"))
+    a._release()
+    assert a.view is None and all(len(v) == 0 for v in a.figures.src_E.data.values())
+    assert b.view is not None
