@@ -522,11 +522,12 @@ class LockMap:
             f"window_deg = {self.window[0]!r} {self.window[1]!r}",
             "a,b,rho,rho_err,mean_i_deg,locked",
         ]
-        for j, bj in enumerate(self.b):
-            for k, ak in enumerate(self.a):
+        a, rho, err, mi, lk = (x.tolist() for x in (self.a, self.rho, self.rho_err,
+                                                     self.mean_i, self.locked))
+        for j, bj in enumerate(self.b.tolist()):
+            for k, ak in enumerate(a):
                 lines.append(
-                    f"{ak!r},{bj!r},{self.rho[j, k]!r},{self.rho_err[j, k]:.3g},"
-                    f"{self.mean_i[j, k]!r},{int(self.locked[j, k])}"
+                    f"{ak!r},{bj!r},{rho[j][k]!r},{err[j][k]:.3g},{mi[j][k]!r},{int(lk[j][k])}"
                 )
         text = "\n".join(lines) + "\n"
         if path is not None:
