@@ -44,7 +44,8 @@ def _shearing_coefficient(phi_rad, h=None):
     h = -1 gives back the double-shearing value.
     """
     s = 2.0 * np.sin(phi_rad)
-    return 1.0 / s if h is None else -np.asarray(h, dtype=float) / s
+    with np.errstate(over="ignore", divide="ignore"):  # phi -> 0: c -> inf, refused by the work bound
+        return 1.0 / s if h is None else -np.asarray(h, dtype=float) / s
 
 
 def _shearing_rate_rad(theta, D11, D22, D12, W12, c):

@@ -234,11 +234,14 @@ def write_text_atomic(path, text):
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         try:
             os.unlink(tmp)
         except OSError:
             pass
+        if isinstance(exc, OSError) and not isinstance(exc, BrokenPipeError):
+            # name the file the user asked for, not our temporary one
+            raise OSError(exc.errno, exc.strerror or str(exc), path) from exc
         raise
 
 

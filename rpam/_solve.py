@@ -217,8 +217,8 @@ def solve_batch(
             f"(here {n_sets} sets x {npts_req})"
         )
     if spec.integrated and method == "euler":
-        n_steps = round(t_end / dt)
-        if n_steps * n_sets > V.MAX_EULER_STEPS:
+        n_steps = t_end / dt  # a float: may be huge
+        if not n_steps * n_sets <= V.MAX_EULER_STEPS:
             raise V.ParameterError(
                 "dt", dt, f"t_end / dt x number of sets <= {V.MAX_EULER_STEPS:.0e} Euler steps "
                 f"(here {n_steps:.3g} x {n_sets})"

@@ -1,5 +1,6 @@
 """The rpam command line: CSV output, acceptance commands, errors and exit codes."""
 
+import io
 import math
 import os
 import subprocess
@@ -108,3 +109,47 @@ def test_broken_pipe_is_quiet():
     p = subprocess.run(f"'{sys.executable}' -m rpam solve double-shearing --phi 35 --n-points 200001 | head -1",
                        shell=True, capture_output=True, text=True)
     assert p.stdout.startswith("# rpam: ") and "Traceback" not in p.stderr and p.stderr == ""
+
+
+def test_full_disk_leaves_no_file_under_the_name(tmp_path, monkeypatch, capsys):
+    import errno
+
+    def full(fd):  # the write error a full disk gives when the data reach it
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    target = tmp_path / "out.csv"
+    target.write_text("a user's earlier file\n")
+    monkeypatch.setattr(os, "fsync", full)
+    code = main(["solve", "coaxial", "-o", str(target)])
+    monkeypatch.undo()
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 74 and len(err) == 1 and "No space left on device" in err[0]
+    assert target.read_text() == "a user's earlier file\n"  # nothing a user made is lost
+    assert os.listdir(tmp_path) == ["out.csv"]
+
+
+def test_interrupt_mid_run_exits_130_and_leaves_nothing(tmp_path, monkeypatch, capsys):
+    import rpam._cli_solve as cli_solve
+
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli_solve, "solve", interrupted)
+    code = main(["solve", "coaxial", "-o", str(tmp_path / "x.csv")])
+    assert code == 130 and capsys.readouterr().err.strip() == "rpam: interrupted"
+    assert os.listdir(tmp_path) == []
+
+
+def test_real_full_disk_on_a_tiny_tmpfs(tmp_path):
+    mnt = tmp_path / "tiny"
+    mnt.mkdir()
+    if os.geteuid() != 0 or subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(mnt)],
+                                           capture_output=True).returncode:
+        pytest.skip("needs root and a mountable tmpfs; the injected-error test covers the path")
+    try:
+        p = run("solve", "double-shearing", "--phi", "35", "-o", str(mnt / "x.csv"))
+        assert p.returncode == 74
+        assert p.stderr.strip() == f"rpam: error: cannot write '{mnt / 'x.csv'}': No space left on device"
+        assert os.listdir(mnt) == []
+    finally:
+        subprocess.run(["umount", str(mnt)], check=False)

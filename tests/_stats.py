@@ -1,0 +1,3 @@
+"""Counters the fuzz tests fill and the test summary prints."""
+
+FUZZ: dict = {}
