@@ -180,3 +180,15 @@ def test_duration_follows_the_window():
     m1 = mean_deviation(phi=35.0, h=2.0, window=(120.0, 360.0))
     m2 = mean_deviation(phi=35.0, h=2.0, window=(120.0, 360.0), A=0.08 * math.pi, omega=0.2 * math.pi)
     assert m1 == pytest.approx(m2, abs=1e-6)
+
+
+def test_strain_at_the_coaxial_points_of_fig5():
+    # eq (37), E11 = -E22 = E12 = A / 2 omega where i = 0, holds at 45, 225 deg of rotation;
+    # at 135, 315 deg E12 = -A / 2 omega (REPRODUCTION.md, Fig 5)
+    r = solve("coaxial", t_end=20.0, n_points=1441)
+    rot = rpam.rotation_of(r)
+    half = r.params["A"] / (2 * r.params["omega"])
+    for k, sign in ((45.0, 1), (135.0, -1), (225.0, 1), (315.0, -1)):
+        j = int(np.argmin(np.abs(rot - k)))
+        assert r.E_alpha[j] / 2 == pytest.approx(half, abs=1e-12)
+        assert r.E_beta[j] / 2 == pytest.approx(sign * half, abs=1e-12)
