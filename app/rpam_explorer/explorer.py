@@ -46,7 +46,8 @@ def _fmt(v):
 class Explorer(pn.viewable.Viewer):
     """RPAM explorer for one session: settings in, three live plots out."""
 
-    models = param.ListSelector(default=list(DEFAULT_MODELS), objects=list(MODEL_ORDER),
+    models = param.ListSelector(default=list(DEFAULT_MODELS),
+                                objects={rpam.MODELS[m].title: m for m in MODEL_ORDER},
                                 label="Models shown (each in its own colour)")
     phi = param.Number(rpam.DEFAULTS["phi"], softbounds=(0.5, 90.0), step=0.5,
                        label="φ, angle of internal friction [°]")
@@ -56,21 +57,25 @@ class Explorer(pn.viewable.Viewer):
                           label="θ_T⁰, initial stress axis [°]")
     A = param.Number(rpam.DEFAULTS["A"], step=0.001, label="A, rate amplitude [1/s]")
     omega = param.Number(rpam.DEFAULTS["omega"], step=0.001, label="ω, rotation rate of the field [rad/s]")
-    duration = param.Selector(default="t_end", objects=["t_end", "rotation"],
+    duration = param.Selector(default="t_end",
+                              objects={"t_end [s]": "t_end", "rotation of θ_D [°]": "rotation"},
                               label="Duration given as")
     t_end = param.Number(rpam.DEFAULTS["t_end"], step=1.0, label="t_end, duration [s]")
     rotation = param.Number(360.0, step=10.0, label="Total rotation of θ_D [°]")
     method = param.Selector(default="adaptive", objects=["adaptive", "euler"],
                             label="Integration method (rate models)")
     dt = param.Number(rpam.DEFAULTS["dt"], step=1e-5, label="Δt, Euler step [s]")
-    family = param.Selector(default="none", objects=["none", "theta0", "phi", "h"],
+    family = param.Selector(default="none",
+                            objects={"none": "none", "θ_T⁰ [°]": "theta0", "φ [°]": "phi", "h [-]": "h"},
                             label="Curve family: vary")
     family_values = param.String(DEFAULT_VALUES["theta0"], label="Family values (comma-separated, unit of the varied parameter)")
     window_lo = param.Number(120.0, step=10.0, label="Average i from rotation [°]")
     window_hi = param.Number(360.0, step=10.0, label="to rotation [°]")
-    x_axis = param.Selector(default="t", objects=["t", "theta_D"], label="Plot i against")
+    x_axis = param.Selector(default="t", objects={"i against t [s]": "t", "i against θ_D [°]": "theta_D"},
+                            label="Plot i against")
     cursor = param.Integer(0, bounds=(0, CURSOR_STEPS), label="Time cursor")
-    csv_model = param.Selector(default="double-shearing", objects=list(MODEL_ORDER),
+    csv_model = param.Selector(default="double-shearing",
+                               objects={rpam.MODELS[m].title: m for m in MODEL_ORDER},
                                label="CSV of model")
 
     def __init__(self, session_args=None, **params):
@@ -79,7 +84,7 @@ class Explorer(pn.viewable.Viewer):
         self._busy = False
         self.figures = Figures()
         self._messages = {c: pn.pane.Alert("", alert_type="danger", visible=False, margin=(0, 10),
-                                           css_classes=["rpam-message"], name=f"msg-{c}")
+                                           css_classes=["rpam-message", f"rpam-msg-{c}"])
                           for c in CONTROLS}
         self._notes = pn.pane.Alert("", alert_type="warning", visible=False, margin=(0, 10),
                                     css_classes=["rpam-notes"])
@@ -98,7 +103,8 @@ class Explorer(pn.viewable.Viewer):
         self.param.watch(self._on_display, ["x_axis"])
         self.param.watch(self._on_cursor, ["cursor"])
         if _served():
-            pn.state.on_session_destroyed(self._release)
+            pn.state.on_session_destroyed(self._on_session_destroyed)
+            pn.state.onload(self._update_url)  # the link in the address bar, once the page is up
 
     # --- state ------------------------------------------------------------------------------
     @staticmethod
@@ -185,9 +191,10 @@ class Explorer(pn.viewable.Viewer):
         """Settings from a link. Text that is no number is reported by query.read, values out
         of range by the solver; each bad setting falls back to its default (the widgets
         never see it), then the view is solved."""
-        objects = {"models": list(MODEL_ORDER), "duration": self.param.duration.objects,
-                   "method": self.param.method.objects, "family": self.param.family.objects,
-                   "x_axis": self.param.x_axis.objects}
+        objects = {"models": list(MODEL_ORDER), "duration": list(self.param.duration.objects),
+                   "method": list(self.param.method.objects),
+                   "family": list(self.param.family.objects),
+                   "x_axis": list(self.param.x_axis.objects)}
         got, text_messages = query.read(args, objects)
         if "values" in got:
             got["family_values"] = got.pop("values")
@@ -299,7 +306,7 @@ class Explorer(pn.viewable.Viewer):
     def _update_csv_choices(self):
         shown = [m for m in MODEL_ORDER if m in self._view.curves]
         objs = shown or list(MODEL_ORDER)
-        self.param.csv_model.objects = objs
+        self.param.csv_model.objects = {rpam.MODELS[m].title: m for m in objs}
         if self.csv_model not in objs:
             self.csv_model = objs[0]
         self._download.filename = self._csv_filename()
@@ -352,7 +359,10 @@ class Explorer(pn.viewable.Viewer):
         self._caption.object = preset_caption(p)
         return ok
 
-    def _release(self, session_context=None):
+    def _on_session_destroyed(self, session_context):
+        self._release()
+
+    def _release(self):
         """Session closed: drop the results and the plotted data held for it."""
         self._view = None
         self.figures.release()
@@ -362,24 +372,26 @@ class Explorer(pn.viewable.Viewer):
         W = pn.widgets
         self._w = {}
         sl = dict(width=300)
-        self._w["models"] = W.CheckBoxGroup.from_param(self.param.models, inline=False)
+        self._w["models"] = W.CheckBoxGroup.from_param(self.param.models, inline=False, css_classes=["rpam-models"])
         for name in ("phi", "h", "theta0"):
-            w = W.EditableFloatSlider.from_param(self.param[name], **sl)
+            w = W.EditableFloatSlider.from_param(self.param[name], css_classes=[f"rpam-{name}"], **sl)
             _no_debounce(w)
             self._w[name] = w
         for name in ("A", "omega", "t_end", "rotation", "dt", "window_lo", "window_hi"):
-            w = W.FloatInput.from_param(self.param[name], **sl)
+            w = W.FloatInput.from_param(self.param[name], css_classes=[f"rpam-{name}"], **sl)
             _no_debounce(w)
             self._w[name] = w
         self._w["duration"] = W.RadioButtonGroup.from_param(self.param.duration, **sl)
         self._w["method"] = W.RadioButtonGroup.from_param(self.param.method, **sl)
-        self._w["family"] = W.Select.from_param(self.param.family, **sl)
-        self._w["values"] = W.TextInput.from_param(self.param.family_values, **sl)
+        self._w["family"] = W.Select.from_param(self.param.family, css_classes=["rpam-family"], **sl)
+        self._w["values"] = W.TextInput.from_param(self.param.family_values, css_classes=["rpam-values"], **sl)
         self._w["x_axis"] = W.RadioButtonGroup.from_param(self.param.x_axis, **sl)
         self._w["cursor"] = W.Player.from_param(self.param.cursor, start=0, end=CURSOR_STEPS,
-                                                interval=80, loop_policy="loop", width=300,
-                                                show_value=False, scale_buttons=0.7)
-        self._w["csv_model"] = W.Select.from_param(self.param.csv_model, **sl)
+                                                interval=80, loop_policy="loop", width=320,
+                                                show_value=False, show_loop_controls=False,
+                                                scale_buttons=0.7, name="Time cursor (play)",
+                                                css_classes=["rpam-player"])
+        self._w["csv_model"] = W.Select.from_param(self.param.csv_model, css_classes=["rpam-csv-model"], **sl)
         self._download = W.FileDownload(callback=self._csv_download, filename="rpam.csv",
                                         label="Download CSV of what is plotted", color="primary",
                                         width=300, css_classes=["rpam-download"])

@@ -12,6 +12,11 @@ throwaway module per session, so a hook defined there would not persist.
 
 from __future__ import annotations
 
+import logging
+import socket
+
+# a child of Bokeh's logger, so that the server's log shows it next to Bokeh's own lines
+log = logging.getLogger("bokeh.server.rpam_nodelay")
 _MARK = "_rpam_nodelay_applied"
 
 
@@ -29,6 +34,7 @@ def apply_nodelay():
 
     def open(self, *args, **kwargs):
         self.set_nodelay(True)  # tornado's public API: Nagle off on this socket
+        log.info("websocket TCP_NODELAY=%s", socket_nodelay(self))
         return original_open(self, *args, **kwargs)
 
     open.__wrapped__ = original_open
@@ -42,3 +48,13 @@ def is_applied():
     from bokeh.server.views.ws import WSHandler
 
     return bool(getattr(WSHandler, _MARK, False))
+
+
+def socket_nodelay(handler):
+    """The TCP_NODELAY option as the kernel reports it on a handler's socket (1 = Nagle off),
+    or None if the socket cannot be reached."""
+    try:
+        sock = handler.ws_connection.stream.socket
+        return sock.getsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY)
+    except (AttributeError, OSError):
+        return None

@@ -174,7 +174,7 @@ class Figures:
 
     def __init__(self):
         tools = "pan,wheel_zoom,box_zoom,reset,save"
-        common = dict(tools=tools, sizing_mode="stretch_width", height=380,
+        common = dict(tools=tools, sizing_mode="stretch_width", height=440,
                       output_backend="canvas", toolbar_location="above")
         # --- strain path ---
         self.strain = figure(title="Strain path (eq 13): E circle and D circle", match_aspect=True,
@@ -225,11 +225,13 @@ class Figures:
                                                   line_color="color", line_width=2, line_dash=dash)
         for fig, rends in ((self.theta, self.r_theta), (self.dev, self.r_i)):
             fig.add_tools(HoverTool(renderers=list(rends.values()), tooltips=[("", "@label")]))
-        self.theta_legend = Legend(items=[], location="top_right", click_policy="hide")
+        self.theta_legend = Legend(items=[], click_policy="hide", ncols=2, margin=4, padding=4,
+                                   label_text_font_size="11px", border_line_alpha=0)
         self.i_legend = Legend(items=[LegendItem(label="±φ/2 (free-rotating bounds)", renderers=[rb])],
-                               location="top_right", click_policy="hide")
-        self.theta.add_layout(self.theta_legend)
-        self.dev.add_layout(self.i_legend)
+                               click_policy="hide", ncols=2, margin=4, padding=4,
+                               label_text_font_size="11px", border_line_alpha=0)
+        self.theta.add_layout(self.theta_legend, "below")
+        self.dev.add_layout(self.i_legend, "below")
         self._rb = rb
         # --- the time cursor ---
         self.src_theta_now = ColumnDataSource({"x": [], "y": [], "color": []}, name="theta-cursor")

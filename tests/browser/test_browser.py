@@ -1,0 +1,262 @@
+"""The served explorer in headless Chromium: what a user does, checked against rpam."""
+
+from __future__ import annotations
+
+import json
+import math
+import urllib.request
+from urllib.parse import urlencode
+
+import numpy as np
+import pytest
+
+import rpam
+
+pytestmark = pytest.mark.browser
+
+READY = """() => {
+  if (!window.Bokeh || !Bokeh.documents.length) return false;
+  const m = Bokeh.documents[0].get_model_by_name('strain-E');
+  return !!m && m.data.x && m.data.x.length > 0;
+}"""
+
+DATA = """(name) => {
+  const m = Bokeh.documents[0].get_model_by_name(name);
+  if (!m) return null;
+  const out = {};
+  for (const [k, v] of Object.entries(m.data)) {
+    out[k] = Array.from(v, (a) => (a && typeof a === 'object' && a.length !== undefined) ? Array.from(a) : a);
+  }
+  return out;
+}"""
+
+
+class Watch:
+    """Every request of a page, to check that nothing leaves the server or fails."""
+
+    def __init__(self, page, server):
+        self.server, self.requests, self.failed, self.errors = server, [], [], []
+        page.on("request", lambda r: self.requests.append(r.url))
+        page.on("requestfailed", lambda r: self.failed.append((r.url, r.failure)))
+        page.on("response", lambda r: r.status >= 400 and self.failed.append((r.url, r.status)))
+        page.on("pageerror", lambda e: self.errors.append(str(e)))
+
+    def external(self):
+        local = (f"http://127.0.0.1:{self.server.port}", f"ws://127.0.0.1:{self.server.port}",
+                 "data:", "blob:http://127.0.0.1")
+        return [u for u in self.requests if not u.startswith(local)]
+
+
+def open_page(page, server, query=""):
+    watch = Watch(page, server)
+    page.goto(server.url + query)
+    page.wait_for_function(READY, timeout=30000)
+    return watch
+
+
+DEEP_TEXT = """(el) => {
+  const out = [];
+  const walk = (n) => {
+    if (n.shadowRoot) walk(n.shadowRoot);
+    for (const c of n.childNodes) {
+      if (c.nodeType === 3) out.push(c.textContent);
+      else if (c.nodeType === 1 && c.tagName !== 'STYLE' && c.tagName !== 'SCRIPT') walk(c);
+    }
+  };
+  walk(el);
+  return out.join(' ').replace(/\\s+/g, ' ').trim();
+}"""
+
+
+def texts(locator):
+    """The visible text of each element, shadow roots included (Panel renders into them)."""
+    return [locator.nth(k).evaluate(DEEP_TEXT) for k in range(locator.count())]
+
+
+def data(page, name):
+    return page.evaluate(DATA, name)
+
+
+def ys(page, name, k=0):
+    return np.array(data(page, name)["ys"][k], dtype=float)
+
+
+def wait_changed(page, name, before, timeout=15000):
+    page.wait_for_function(
+        """([name, first]) => {
+          const m = Bokeh.documents[0].get_model_by_name(name);
+          return m.data.ys.length > 0 && m.data.ys[0][5] !== first;
+        }""", arg=[name, float(before[5])], timeout=timeout)
+
+
+def url_params(page):
+    """The settings as the page's link holds them (every parameter, exact reprs)."""
+    from urllib.parse import parse_qs, urlparse
+
+    return {k: v[-1] for k, v in parse_qs(urlparse(page.url).query).items()}
+
+
+def widget_value(page, cls):
+    return float(page.locator(f".{cls} input").first.input_value())
+
+
+def set_number(page, cls, value):
+    box = page.locator(f".{cls} input").first
+    box.fill(str(value))
+    box.press("Enter")
+
+
+def test_page_and_liveness_answer(server):
+    with urllib.request.urlopen(server.url + "liveness", timeout=10) as r:
+        assert r.status == 200
+    with urllib.request.urlopen(server.url, timeout=30) as r:
+        html = r.read().decode()
+    assert r.status == 200 and "bokeh" in html
+    assert "cdn." not in html and "fonts.googleapis" not in html and "unpkg" not in html
+
+
+def test_slider_move_changes_the_plotted_data(page, server, artifacts):
+    watch = open_page(page, server)
+    before = ys(page, "theta-double-shearing")
+    assert np.array_equal(before, rpam.solve("double-shearing", phi=35.0).theta_T)
+    handle = page.locator(".rpam-phi .noUi-handle").first
+    handle.focus()
+    handle.press("ArrowLeft")
+    wait_changed(page, "theta-double-shearing", before)
+    page.wait_for_function("() => !location.search.includes('phi=35.0')")
+    phi = float(url_params(page)["phi"])
+    assert phi == pytest.approx(34.5, abs=1e-9)
+    assert widget_value(page, "rpam-phi") == pytest.approx(phi, abs=1e-9)
+    after = ys(page, "theta-double-shearing")
+    assert np.array_equal(after, rpam.solve("double-shearing", phi=phi).theta_T)
+    # the three plots read the same solve
+    assert np.array_equal(ys(page, "i-double-shearing"), rpam.solve("double-shearing", phi=phi).i)
+    band = data(page, "i-bounds")
+    assert max(band["ys"][1]) == pytest.approx(phi / 2)
+    page.screenshot(path=str(artifacts / "explorer.png"), full_page=True)
+    assert not watch.external() and not watch.failed and not watch.errors
+
+
+def test_csv_download_is_rpam_solve_for_the_parameters_on_screen(page, server, artifacts):
+    open_page(page, server)
+    before = ys(page, "theta-double-shearing")
+    set_number(page, "rpam-theta0", 30)
+    wait_changed(page, "theta-double-shearing", before)
+    page.wait_for_function("() => location.search.includes('theta0=30.0')")
+    on_screen = {c: widget_value(page, f"rpam-{c}") for c in ("phi", "theta0", "A", "omega", "t_end")}
+    link = {k: float(v) for k, v in url_params(page).items() if k in on_screen}
+    for k, v in on_screen.items():  # the boxes show the link's values (to their display digits)
+        assert v == pytest.approx(link[k], rel=1e-12), k
+    phi, theta0, A, omega, t_end = (link[k] for k in ("phi", "theta0", "A", "omega", "t_end"))
+    with page.expect_download() as dl:
+        page.locator(".rpam-download").first.click()
+    path = artifacts / "download.csv"
+    dl.value.save_as(path)
+    text = path.read_text()
+    meta, cols = rpam.read_csv(text)
+    expect = rpam.solve("double-shearing", phi=phi, theta0=theta0, A=A, omega=omega, t_end=t_end)
+    assert text == expect.to_csv()
+    assert np.array_equal(cols["theta_T_deg"], expect.theta_T)
+    assert dl.value.suggested_filename == "rpam-double-shearing.csv"
+
+
+def test_family_csv_holds_every_curve(page, server, artifacts):
+    q = "?" + urlencode({"models": "revised-double-shearing,coaxial", "family": "h", "values": "1,2,4"})
+    open_page(page, server, q)
+    d = data(page, "theta-revised-double-shearing")
+    assert len(d["ys"]) == 3
+    with page.expect_download() as dl:
+        page.locator(".rpam-download").first.click()
+    text = open(dl.value.path()).read()
+    assert text == rpam.solve_batch("revised-double-shearing", phi=35.0, h=[1.0, 2.0, 4.0]).to_csv(vary="h")
+    meta, cols = rpam.read_csv(text)
+    assert sorted(set(cols["h"])) == [1.0, 2.0, 4.0]
+
+
+def test_url_with_parameters_restores_them(page, server):
+    q = "?" + urlencode({"phi": "25", "h": "3", "theta0": "10", "family": "theta0",
+                         "values": "0,45", "models": "double-shearing,revised-double-shearing"})
+    watch = open_page(page, server, q)
+    assert widget_value(page, "rpam-phi") == 25.0
+    assert widget_value(page, "rpam-h") == 3.0
+    d = data(page, "theta-double-shearing")
+    expect = rpam.solve_batch("double-shearing", phi=25.0, theta0=[0.0, 45.0])
+    assert len(d["ys"]) == 2
+    for k in range(2):
+        assert np.array_equal(np.array(d["ys"][k]), expect[k].theta_T)
+    assert data(page, "theta-cosserat")["ys"] == []  # not asked for
+    # every parameter is written back into the link
+    for key in ("phi=25.0", "h=3.0", "theta0=10.0", "family=theta0", "A=", "omega=", "t_end=",
+                "method=adaptive", "window_lo=", "x_axis="):
+        assert key in page.url, key
+    assert not page.locator(".rpam-message:visible").count()
+    assert not watch.failed and not watch.errors
+
+
+@pytest.mark.parametrize("query", [
+    {"phi": "nan", "theta0": "1e308", "zzz": "1", "A": "abc", "t_end": "-5"},
+    {"phi": "1e999", "h": "-3", "omega": "<script>alert(1)</script>", "models": "evil"},
+    {"values": "1," * 400, "family": "phi", "dt": "0", "method": "euler"},
+])
+def test_hostile_url_gives_a_message_and_the_page_works(page, server, query):
+    watch = open_page(page, server, "?" + urlencode(query))
+    msgs = page.locator(".rpam-message:visible")
+    assert msgs.count() >= 1
+    text = " ".join(texts(msgs))
+    assert "link" in text
+    for cls in ("rpam-phi", "rpam-theta0", "rpam-A", "rpam-t_end"):
+        assert math.isfinite(widget_value(page, cls))
+    # and the page still works: a change still solves
+    before = ys(page, "i-bounds")
+    set_number(page, "rpam-phi", 20)
+    page.wait_for_function("""() => {
+        const m = Bokeh.documents[0].get_model_by_name('i-bounds');
+        return m.data.ys.length > 0 && Math.abs(Math.max(...m.data.ys[m.data.ys.length - 1]) - 10) < 1e-9
+            || (m.data.ys.length > 2);
+    }""", timeout=15000)
+    assert not watch.external() and not watch.errors
+    with urllib.request.urlopen(server.url + "liveness", timeout=10) as r:
+        assert r.status == 200
+
+
+def test_invalid_entry_keeps_the_last_good_plot(page, server):
+    open_page(page, server)
+    before = ys(page, "theta-double-shearing")
+    set_number(page, "rpam-phi", 120)
+    page.locator(".rpam-msg-phi:visible").wait_for(timeout=10000)
+    text = texts(page.locator(".rpam-msg-phi"))[0]
+    with pytest.raises(rpam.ParameterError) as e:
+        rpam.solve("double-shearing", phi=120)  # the box sends a whole number as an int
+    assert str(e.value) in text
+    assert np.array_equal(ys(page, "theta-double-shearing"), before)
+
+
+def test_sessions_are_independent(browser, server):
+    a, b = browser.new_page(), browser.new_page()
+    try:
+        open_page(a, server)
+        open_page(b, server)
+        before = ys(a, "theta-double-shearing")
+        set_number(a, "rpam-phi", 25)
+        wait_changed(a, "theta-double-shearing", before)
+        b.wait_for_timeout(300)
+        assert np.array_equal(ys(b, "theta-double-shearing"), before)
+        assert widget_value(b, "rpam-phi") == 35.0
+    finally:
+        a.close()
+        b.close()
+
+
+def test_play_moves_the_cursor(page, server):
+    open_page(page, server)
+    first = data(page, "strain-cursor")
+    page.locator(".rpam-player .pn-player-button, .rpam-player button").nth(5).click()
+    page.wait_for_function("""(x0) => {
+        const m = Bokeh.documents[0].get_model_by_name('strain-cursor');
+        return m.data.x.length > 0 && m.data.x[0] !== x0;
+    }""", arg=first["x"][0], timeout=10000)
+
+
+def test_the_server_sets_tcp_nodelay_on_its_websockets(page, server):
+    open_page(page, server)
+    assert "websocket TCP_NODELAY=1" in server.log()
