@@ -17,7 +17,7 @@ def add_parser(sub):
         description="Under the designed field the rate models reduce to du/dtau = 1 + a cos u "
         "- b cos tau with b = A/omega, a = b h/sin(phi) (revised) or -b/sin(phi) "
         "(double-shearing); see docs/theory.md. Without --where: the map over a grid as CSV "
-        "(a,b,rho,rho_err,mean_i_deg,locked; '#' metadata lines), and a PNG with --png. "
+        "(a,b,rho,rho_err,mean_i_deg,mean_i_err_deg,locked; '#' metadata lines), and a PNG with --png. "
         "With --where MODEL: print a, b, rho, locked or slipping, and the mean i.",
     )
     p.add_argument("--where", metavar="MODEL", choices=["double-shearing", "revised-double-shearing"],

@@ -52,10 +52,13 @@ WINDOW_MAX = 36000.0  # deg of rotation (100 turns)
 MAP_N_MAX = 2000  # points per axis
 ROTATION_TOL = 1e-6  # target of the rho error estimate
 
-# RK4 steps per forcing period per unit rate (1 + |a| + b)/2: rho (monodromy), mean i.
+MEAN_TOL = 1e-5  # [deg] target of the mean i error estimate (the map: MAP_MEAN_TOL)
+MAP_MEAN_TOL = 1e-3
+
+# RK4 steps per forcing period per unit rate (1 + |a| + b)/2 to start from: rho
+# (monodromy), mean i; each doubles until its error estimate meets its tolerance.
 _BASE_RHO = 64
-_BASE_MEAN = 64
-_BASE_MEAN_MAP = 32  # the map: mean i to ~5e-5 deg (checked against 64 and 512)
+_BASE_MEAN = 16
 _SCAN = 400  # scan points of [0, 1 + b] before bisection of the lock boundary
 
 
@@ -96,6 +99,11 @@ def _tau_window(window):
     """The rotation window [deg] as an interval of tau [rad]: rotation omega t = tau / 2."""
     lo, hi = _window_value(window)
     return 2.0 * math.radians(lo), 2.0 * math.radians(hi)
+
+
+def _tol_u(tol_deg):
+    """A tolerance on the mean i [deg] as one on the mean u [rad] (i = pi/4 - u/2)."""
+    return 2.0 * math.radians(tol_deg)
 
 
 def _u0(theta0):
@@ -351,7 +359,8 @@ def mean_i_ab(a, b, *, theta0=45.0, window=LOCK_WINDOW):
     Notes
     -----
     i = pi/4 - u/2 with u from du/dtau = 1 + a cos u - b cos tau, u(0) = 2 theta0,
-    integrated by RK4 to about 1e-6 deg. Equal to :func:`rpam.window_mean_i` of the
+    integrated by RK4 (through the linear system behind the phase equation) with the step
+    halved until the change is below 1e-5 deg. Equal to :func:`rpam.window_mean_i` of the
     solution of any (phi, h, A, omega) with these (a, b).
 
     Examples
@@ -361,8 +370,7 @@ def mean_i_ab(a, b, *, theta0=45.0, window=LOCK_WINDOW):
     """
     af, bf, shape = _ab_arrays(a, b)
     tau1, tau2 = _tau_window(window)
-    _, _, mu = _k().points_kernel(af, bf, _u0(theta0), tau1, tau2, _BASE_RHO, ROTATION_TOL,
-                                  _BASE_MEAN, False, True)
+    mu, _ = _k().points_kernel(af, bf, _u0(theta0), tau1, tau2, _BASE_MEAN, _tol_u(MEAN_TOL))
     return _out(np.degrees(0.25 * math.pi - 0.5 * mu), shape)
 
 
@@ -467,6 +475,9 @@ class LockMap:
     mean_i : ndarray, shape (n_b, n_a)
         i [deg] averaged over ``window`` from theta_T^0 = ``theta0`` (:func:`mean_i_ab`),
         at every cell; a steady deviation only where ``locked``.
+    mean_i_err : ndarray, shape (n_b, n_a)
+        Its error estimate [deg] (change from half the steps; <= 1e-3, the error itself
+        about 15 times smaller).
     locked : ndarray of bool, shape (n_b, n_a)
         rho == 0.
     a_c : ndarray, shape (n_b,)
@@ -484,6 +495,7 @@ class LockMap:
     rho: np.ndarray
     rho_err: np.ndarray
     mean_i: np.ndarray
+    mean_i_err: np.ndarray
     locked: np.ndarray
     a_c: np.ndarray
     theta0: float
@@ -508,7 +520,7 @@ class LockMap:
         return float(self.rho[j, k]), float(self.mean_i[j, k]), bool(self.locked[j, k])
 
     def to_csv(self, path=None):
-        """The map as CSV, one row per cell: a,b,rho,rho_err,mean_i_deg,locked.
+        """The map as CSV, one row per cell: a,b,rho,rho_err,mean_i_deg,mean_i_err_deg,locked.
 
         Metadata lines start with '#'. Returns the text; with ``path`` also writes it
         (atomically).
@@ -520,14 +532,15 @@ class LockMap:
             "(docs/theory.md)",
             f"# n_a = {self.a.size}, n_b = {self.b.size}, theta0_deg = {self.theta0!r}, "
             f"window_deg = {self.window[0]!r} {self.window[1]!r}",
-            "a,b,rho,rho_err,mean_i_deg,locked",
+            "a,b,rho,rho_err,mean_i_deg,mean_i_err_deg,locked",
         ]
-        a, rho, err, mi, lk = (x.tolist() for x in (self.a, self.rho, self.rho_err,
-                                                     self.mean_i, self.locked))
+        a, rho, err, mi, mie, lk = (x.tolist() for x in (self.a, self.rho, self.rho_err,
+                                                          self.mean_i, self.mean_i_err, self.locked))
         for j, bj in enumerate(self.b.tolist()):
             for k, ak in enumerate(a):
                 lines.append(
-                    f"{ak!r},{bj!r},{rho[j][k]!r},{err[j][k]:.3g},{mi[j][k]!r},{int(lk[j][k])}"
+                    f"{ak!r},{bj!r},{rho[j][k]!r},{err[j][k]:.3g},{mi[j][k]!r},{mie[j][k]:.3g},"
+                    f"{int(lk[j][k])}"
                 )
         text = "\n".join(lines) + "\n"
         if path is not None:
@@ -607,12 +620,13 @@ def _lock_map_cached(a_range, b_range, n, theta0, window):
     a = np.linspace(a_range[0], a_range[1], n[0])
     b = np.linspace(b_range[0], b_range[1], n[1])
     tau1, tau2 = _tau_window(window)
-    rho, err, mu = K.map_kernel(a, b, _u0(theta0), tau1, tau2, _BASE_RHO, ROTATION_TOL,
-                                _BASE_MEAN_MAP)
+    rho, err, mu, mu_err = K.map_kernel(a, b, _u0(theta0), tau1, tau2, _BASE_RHO, ROTATION_TOL,
+                                        _BASE_MEAN, _tol_u(MAP_MEAN_TOL))
     a_c = K.boundary_kernel(b, _BASE_RHO, _SCAN, 1e-10)
     return LockMap(
         a=_ro(a), b=_ro(b), rho=_ro(rho), rho_err=_ro(err),
-        mean_i=_ro(np.degrees(0.25 * math.pi - 0.5 * mu)), locked=_ro(rho == 0.0),
+        mean_i=_ro(np.degrees(0.25 * math.pi - 0.5 * mu)), mean_i_err=_ro(np.degrees(0.5 * mu_err)),
+        locked=_ro(rho == 0.0),
         a_c=_ro(a_c), theta0=theta0, window=window,
     )
 
@@ -707,7 +721,7 @@ def where(model, *, phi, h=None, A=None, omega=None, theta0=45.0, window=LOCK_WI
     tau1, tau2 = _tau_window(window)
     K = _k()
     rho, err = K.rotation_number(a, b, _BASE_RHO, ROTATION_TOL)
-    mu = K.window_mean_u(a, b, _u0(theta0), tau1, tau2, _BASE_MEAN)
+    mu, _ = K.window_mean_u_linear(a, b, _u0(theta0), tau1, tau2, _BASE_MEAN, _tol_u(MEAN_TOL))
     spec = get_model(model)
     return LockPoint(
         model=spec.name, phi=float(phi), h=None if h is None else float(h),

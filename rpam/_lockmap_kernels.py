@@ -4,7 +4,9 @@ Radians, dimensionless time tau = 2 omega t. Two computations per (a, b):
 
 * the rotation number rho from the monodromy matrix of the linear system behind the
   phase equation (exact up to the quadrature error of one forcing period);
-* the mean of u over a window of tau from u(0) = u0, by RK4 on (u, integral of u).
+* the mean of u over a window of tau from u(0) = u0: RK4 on the same linear system
+  (no cos of u per stage), u = 2 x the lifted angle of the vector, the integral by the
+  end-corrected trapezoid; steps doubled until the estimate meets the tolerance.
 
 The linear system. With psi = u/2 and (p, q) = r (cos psi, sin psi),
 
@@ -262,8 +264,10 @@ def _advance(u, s, a, b, tau, hstep, n):
 
 @_jit()
 def window_mean_u(a, b, u0, tau1, tau2, base):
-    """Mean of u over tau1 <= tau <= tau2 from u(0) = u0, by RK4 at ``base`` x rate steps
-    per period on [0, tau1] and on [tau1, tau2] (each interval a whole number of steps)."""
+    """Mean of u over tau1 <= tau <= tau2 from u(0) = u0, by RK4 on (u, integral of u) at
+    ``base`` x rate steps per period on [0, tau1] and on [tau1, tau2]. The independent
+    reference of ``window_mean_u_linear`` (which the map uses: faster, with an error
+    estimate)."""
     n = steps_per_period(a, b, base)
     h = TWO_PI / n
     n1 = int(math.ceil(tau1 / h)) if tau1 > 0.0 else 0
@@ -276,21 +280,25 @@ def window_mean_u(a, b, u0, tau1, tau2, base):
 
 
 @_jit(parallel=True)
-def map_kernel(a, b, u0, tau1, tau2, base_rho, tol, base_mean):
-    """rho, rho_err, mean u over the window, for every (b[j], a[k]): arrays (len(b), len(a))."""
+def map_kernel(a, b, u0, tau1, tau2, base_rho, tol_rho, base_mean, tol_mean):
+    """rho, rho_err, mean u, its err over the window, for every (b[j], a[k]):
+    arrays of shape (len(b), len(a)). Parallel over cells."""
     na = a.shape[0]
     nb = b.shape[0]
     rho = np.empty((nb, na))
     err = np.empty((nb, na))
     mu = np.empty((nb, na))
+    mu_err = np.empty((nb, na))
     for idx in numba.prange(na * nb):
         j = idx // na
         k = idx % na
-        r, e = rotation_number(a[k], b[j], base_rho, tol)
+        r, e = rotation_number(a[k], b[j], base_rho, tol_rho)
         rho[j, k] = r
         err[j, k] = e
-        mu[j, k] = window_mean_u(a[k], b[j], u0, tau1, tau2, base_mean)
-    return rho, err, mu
+        m, me = window_mean_u_linear(a[k], b[j], u0, tau1, tau2, base_mean, tol_mean)
+        mu[j, k] = m
+        mu_err[j, k] = me
+    return rho, err, mu, mu_err
 
 
 @_jit(parallel=True)
@@ -303,20 +311,16 @@ def boundary_kernel(b, base, n_scan, tol):
 
 
 @_jit(parallel=True)
-def points_kernel(a, b, u0, tau1, tau2, base_rho, tol, base_mean, want_rho, want_mean):
-    """rho, rho_err and mean u at the points (a[k], b[k]) (1-D arrays of one length)."""
+def points_kernel(a, b, u0, tau1, tau2, base_mean, tol_mean):
+    """Mean u over the window and its err at the points (a[k], b[k]) (1-D arrays)."""
     n = a.shape[0]
-    rho = np.full(n, np.nan)
-    err = np.full(n, np.nan)
-    mu = np.full(n, np.nan)
+    mu = np.empty(n)
+    err = np.empty(n)
     for k in numba.prange(n):
-        if want_rho:
-            r, e = rotation_number(a[k], b[k], base_rho, tol)
-            rho[k] = r
-            err[k] = e
-        if want_mean:
-            mu[k] = window_mean_u(a[k], b[k], u0, tau1, tau2, base_mean)
-    return rho, err, mu
+        m, e = window_mean_u_linear(a[k], b[k], u0, tau1, tau2, base_mean, tol_mean)
+        mu[k] = m
+        err[k] = e
+    return mu, err
 
 
 @_jit()
@@ -345,3 +349,76 @@ def birkhoff_rotation_number(a, b, u0, periods, n):
             sd += w * adv[periods - P + p]
         out[m] = sd / sw / TWO_PI
     return out[0], abs(out[0] - out[1])
+
+
+@_jit()
+def _advance_linear(p, q, psi, a, b, tau, hstep, n):
+    """n RK4 steps of the linear system from the unit vector (p, q) at lifted angle psi.
+
+    Returns the new (p, q, psi) and the trapezoidal sum of psi over the steps.
+    """
+    ch, sh = math.cos(0.5 * hstep), math.sin(0.5 * hstep)
+    ct, st = math.cos(tau), math.sin(tau)
+    acc = 0.5 * psi
+    for k in range(n):
+        f0 = 1.0 - b * ct
+        ct, st = ct * ch - st * sh, st * ch + ct * sh
+        fm = 1.0 - b * ct
+        ct, st = ct * ch - st * sh, st * ch + ct * sh
+        f1 = 1.0 - b * ct
+        c0, d0 = 0.5 * (a - f0), 0.5 * (a + f0)
+        cm, dm = 0.5 * (a - fm), 0.5 * (a + fm)
+        c1, d1 = 0.5 * (a - f1), 0.5 * (a + f1)
+        k1p, k1q = c0 * q, d0 * p
+        k2p, k2q = cm * (q + 0.5 * hstep * k1q), dm * (p + 0.5 * hstep * k1p)
+        k3p, k3q = cm * (q + 0.5 * hstep * k2q), dm * (p + 0.5 * hstep * k2p)
+        k4p, k4q = c1 * (q + hstep * k3q), d1 * (p + hstep * k3p)
+        pn = p + hstep / 6.0 * (k1p + 2.0 * k2p + 2.0 * k3p + k4p)
+        qn = q + hstep / 6.0 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q)
+        psi += math.atan2(p * qn - q * pn, p * pn + q * qn)
+        r = 1.0 / math.sqrt(pn * pn + qn * qn)
+        p, q = pn * r, qn * r
+        acc += psi
+    acc -= 0.5 * psi
+    return p, q, psi, acc * hstep
+
+
+@_jit(inline="always")
+def _dpsi(psi, a, b, tau):
+    """d psi / d tau = f/2 + (a/2) cos 2 psi."""
+    return 0.5 * (1.0 - b * math.cos(tau)) + 0.5 * a * math.cos(2.0 * psi)
+
+
+@_jit()
+def _window_mean_u_n(a, b, u0, tau1, tau2, n):
+    h = TWO_PI / n
+    n1 = int(math.ceil(tau1 / h)) if tau1 > 0.0 else 0
+    n2 = max(int(math.ceil((tau2 - tau1) / h)), 1)
+    psi = 0.5 * u0
+    p, q = math.cos(psi), math.sin(psi)
+    if n1 > 0:
+        p, q, psi, _ = _advance_linear(p, q, psi, a, b, 0.0, tau1 / n1, n1)
+    psi1 = psi
+    h2 = (tau2 - tau1) / n2
+    p, q, psi, s = _advance_linear(p, q, psi, a, b, tau1, h2, n2)
+    # Euler-Maclaurin end correction: trapezoid + h^2/12 (psi'(tau1) - psi'(tau2)), O(h^4)
+    s += h2 * h2 / 12.0 * (_dpsi(psi1, a, b, tau1) - _dpsi(psi, a, b, tau2))
+    return 2.0 * s / (tau2 - tau1)
+
+
+@_jit()
+def window_mean_u_linear(a, b, u0, tau1, tau2, base, tol):
+    """(mean u over [tau1, tau2], err) through the linear system (no cos of u per stage):
+    u = 2 psi, psi the lifted angle of (p, q), the integral by the end-corrected trapezoid
+    on the RK4 steps. err = |value(n) - value(n/2)|; n doubles (at most 4 times) while
+    err > tol."""
+    n = steps_per_period(a, b, base)
+    coarse = _window_mean_u_n(a, b, u0, tau1, tau2, n // 2)
+    for _ in range(5):
+        fine = _window_mean_u_n(a, b, u0, tau1, tau2, n)
+        err = abs(fine - coarse)
+        if err <= tol:
+            break
+        coarse = fine
+        n *= 2
+    return fine, err

@@ -62,6 +62,16 @@ def test_mean_i_ab_equals_window_mean_i_of_the_solution():
         assert rpam.where(model, **kw).mean_i == pytest.approx(rpam.mean_i_ab(a, b), abs=1e-12)
 
 
+def test_mean_i_by_the_linear_system_equals_direct_rk4_of_the_phase_equation():
+    from rpam import _lockmap_kernels as K
+
+    tau1, tau2 = 2 * math.radians(120), 2 * math.radians(720)
+    for a, b in ((1.3, 0.4), (-2.0, 0.4), (0.5, 0.4), (1.5, 1.2), (0.2, 1.9), (6.0, 0.1)):
+        direct = K.window_mean_u(a, b, math.pi / 2, tau1, tau2, 512)
+        mean_i = 45.0 - math.degrees(direct) / 2
+        assert rpam.mean_i_ab(a, b) == pytest.approx(mean_i, abs=1e-6)
+
+
 def test_h_from_a_inverts_the_reduction():
     phi = np.array([10.0, 35.0, 70.0])
     h = np.array([0.5, 1.5, 4.0])
@@ -188,12 +198,12 @@ def test_lock_map_object():
     m = rpam.lock_map((-1.5, 2.5), (0.0, 1.0), n=(9, 3))
     assert m.shape == (3, 9) and m.a.shape == (9,) and m.b.shape == (3,) and m.a_c.shape == (3,)
     assert rpam.lock_map((-1.5, 2.5), (0.0, 1.0), n=(9, 3)) is m  # cached
-    for arr in (m.a, m.b, m.rho, m.rho_err, m.mean_i, m.locked, m.a_c):
+    for arr in (m.a, m.b, m.rho, m.rho_err, m.mean_i, m.mean_i_err, m.locked, m.a_c):
         assert not arr.flags.writeable
     with pytest.raises(Exception):
         m.rho = None
     assert (m.locked == (m.rho == 0.0)).all()
-    assert (m.rho_err < 1e-4).all()
+    assert (m.rho_err < 1e-4).all() and (m.mean_i_err <= 1e-3).all()
     for j, k in ((0, 0), (1, 4), (2, 7), (1, 8)):
         assert m.rho[j, k] == pytest.approx(rpam.rotation_number(m.a[k], m.b[j]).rho, abs=1e-9)
         assert m.mean_i[j, k] == pytest.approx(rpam.mean_i_ab(m.a[k], m.b[j]), abs=2e-4)
@@ -202,8 +212,8 @@ def test_lock_map_object():
     assert m.cell(2.5, 0.0) == (0.0, pytest.approx(m.mean_i[0, 8]), True)
     text = m.to_csv()
     rows = [ln for ln in text.splitlines() if not ln.startswith("#")]
-    assert rows[0] == "a,b,rho,rho_err,mean_i_deg,locked" and len(rows) == 1 + 27
-    a0, b0, rho0, _, mi0, lk0 = rows[1].split(",")
+    assert rows[0] == "a,b,rho,rho_err,mean_i_deg,mean_i_err_deg,locked" and len(rows) == 1 + 27
+    a0, b0, rho0, _, mi0, _, lk0 = rows[1].split(",")
     assert float(a0) == -1.5 and float(b0) == 0.0 and float(mi0) == m.mean_i[0, 0] and int(lk0) == 1
 
 
