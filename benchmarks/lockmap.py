@@ -90,11 +90,12 @@ def main():
 
     # convergence
     err = m.rho_err
-    print(f"\nconvergence of the map:")
+    over = err > 1e-4
+    near = (f" (all within {np.abs(np.abs(m.a[None, :]) - m.a_c[:, None])[over].max():.1e} of "
+            "the lock boundary)") if over.any() else ""
+    print("\nconvergence of the map:")
     print(f"  rho error estimate: median {np.median(err):.1e}, max {err.max():.1e}; "
-          f"cells above 1e-4: {(err > 1e-4).sum()} of {cells} (all within "
-          f"{np.abs(np.abs(m.a[None, :]) - m.a_c[:, None])[err > 1e-4].max() if (err > 1e-4).any() else 0:.1e}"
-          f" of the lock boundary)")
+          f"cells above 1e-4: {over.sum()} of {cells}{near}")
     rho_b = np.array([r for r, _ in base])
     mi_b = np.array([x for _, x in base])
     d_rho = np.abs(rho_b - m.rho[jj, kk])
