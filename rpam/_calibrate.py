@@ -153,7 +153,9 @@ class CalibrationGrid:
 
     def to_csv(self, path=None) -> str:
         """One row per (phi, i_target): phi_deg,i_target_deg,tol_deg,h,h_low,h_high,i_at_h_deg,
-        h_lock,i_lock_deg,reason; '#' metadata lines first."""
+        h_lock,i_lock_deg (empty where unreachable, ``inf`` for an open interval); '#' metadata
+        lines first, with one ``# unreachable:`` line per empty cell giving the reason.
+        :func:`rpam.read_csv` reads it back."""
         from ._result import write_text_atomic
         from . import __version__
 
@@ -167,19 +169,23 @@ class CalibrationGrid:
             f"# window_deg: {s['window'][0]!r} {s['window'][1]!r}",
             f"# h_range: {s['h_range'][0]!r} {s['h_range'][1]!r}",
             f"# tol_deg: {self.tol!r}",
-            "phi_deg,i_target_deg,tol_deg,h,h_low,h_high,i_at_h_deg,h_lock,i_lock_deg,reason",
         ]
+        for k, p in enumerate(self.phi):
+            for j, it in enumerate(self.i_target):
+                if self.reason[k, j]:
+                    lines.append(f"# unreachable: phi_deg={float(p)!r} i_target_deg={float(it)!r}: "
+                                 f"{self.reason[k, j]}")
+        lines.append("phi_deg,i_target_deg,tol_deg,h,h_low,h_high,i_at_h_deg,h_lock,i_lock_deg")
 
         def f(x):
             return "" if not np.isfinite(x) and np.isnan(x) else repr(float(x))
 
         for k, p in enumerate(self.phi):
             for j, it in enumerate(self.i_target):
-                reason = self.reason[k, j].replace(",", ";")
                 lines.append(",".join([
                     repr(float(p)), repr(float(it)), repr(self.tol), f(self.h[k, j]),
                     f(self.h_low[k, j]), f(self.h_high[k, j]), f(self.i_at_h[k, j]),
-                    f(self.h_lock[k]), f(self.i_lock[k]), reason,
+                    f(self.h_lock[k]), f(self.i_lock[k]),
                 ]))
         text = "\n".join(lines) + "\n"
         if path is not None:

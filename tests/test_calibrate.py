@@ -109,8 +109,10 @@ def test_unreachable_grid_cells_are_nan_with_reason():
     with pytest.raises(ParameterError):
         g.calibration(0, 1)
     text = g.to_csv()
-    assert text.splitlines()[8].startswith("phi_deg,i_target_deg")
-    assert len(text.splitlines()) == 9 + 3
+    assert sum(line.startswith("# unreachable: phi_deg=35.0 i_target_deg=") for line in text.splitlines()) == 2
+    meta, cols = rpam.read_csv(text)
+    assert cols["h"].shape == (3,) and np.ma.getmaskarray(cols["h"]).tolist() == [False, True, True]
+    assert cols["h"][0] == pytest.approx(g.h[0, 0], rel=1e-15)
 
 
 def test_other_field_settings_shift_h():

@@ -124,3 +124,14 @@ def test_fig6_grid_file(out_all):
 def test_reproduce_unknown_item():
     with pytest.raises(rpam.ParameterError, match="item"):
         rpam.reproduce("fig7", "/tmp")
+
+
+def test_every_preset_points_to_its_reproduction_section():
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "REPRODUCTION.md").read_text(encoding="utf-8")
+    assert set(rpam.PRESETS) == set(ITEMS)
+    for name, p in rpam.PRESETS.items():
+        doc, anchor = p["reproduction"].split("#")
+        assert doc == "REPRODUCTION.md" and f'<a id="{anchor}"></a>' in text
+        assert f"![" in text and f"docs/figures/{name}.png" in text
