@@ -198,3 +198,19 @@ def test_sessions_do_not_share_state():
     a._release()
     assert a.view is None and all(len(v) == 0 for v in a.figures.src_E.data.values())
     assert b.view is not None
+
+
+def test_no_real_solution_is_shaded_where_the_solver_masks(ex):
+    cs = rpam.solve("cosserat", phi=35.0)
+    strips = ex.figures.src_none_i.data
+    assert len(strips["x0"]) >= 1
+    bad = ~cs.valid
+    for x0, x1 in zip(strips["x0"], strips["x1"]):
+        inside = (cs.t >= x0) & (cs.t <= x1)
+        assert bad[inside].all()
+    covered = np.zeros_like(bad)
+    for x0, x1 in zip(strips["x0"], strips["x1"]):
+        covered |= (cs.t >= x0) & (cs.t <= x1)
+    assert np.array_equal(covered, bad)
+    ex.phi = 25.0
+    assert ex.figures.src_none_i.data["x0"] == []

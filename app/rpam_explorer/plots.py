@@ -144,6 +144,31 @@ def strain_data(view):
     }
 
 
+def _runs(x, bad):
+    """(first, last) x of each run of True in ``bad``."""
+    bad = np.asarray(bad, dtype=bool)
+    if not bad.any():
+        return [], []
+    edges = np.diff(np.concatenate([[0], bad.astype(int), [0]]))
+    starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+    return list(np.asarray(x)[starts]), list(np.asarray(x)[stops])
+
+
+def no_solution_data(view, x_axis=None):
+    """Strips where a model has no real solution (the Cosserat-type model for phi > 30 deg),
+    in theta_D (x_axis None) or in the i plot's x."""
+    out = {"x0": [], "x1": []}
+    for model in MODEL_ORDER:
+        for r in view.curves.get(model, ()):
+            if r.is_band or r.success:
+                continue
+            x = np.asarray(r.theta_D) if x_axis is None else _x(r, x_axis)
+            a, b = _runs(x, ~r.valid)
+            out["x0"] += a
+            out["x1"] += b
+    return out
+
+
 def cursor_data(view, t, x_axis):
     """Markers at time t: the strain-path points, and every curve's (theta_D, theta_T), (x, i)."""
     s = rpam.state_at(view.flow, t)
@@ -201,6 +226,12 @@ class Figures:
         self.dev = figure(title="Deviation i = θ_D − θ_T", x_axis_label=X_AXES["t"],
                           y_axis_label="i [°]", **common)
         self.src_bounds = ColumnDataSource(_empty_lines(), name="i-bounds")
+        # where a model has no real solution: shaded strips, named in the legend
+        self.src_none_theta = ColumnDataSource({"x0": [], "x1": []}, name="theta-no-solution")
+        self.src_none_i = ColumnDataSource({"x0": [], "x1": []}, name="i-no-solution")
+        strip = dict(fill_color="#d62728", fill_alpha=0.08, line_alpha=0)
+        self.r_none_theta = self.theta.vstrip("x0", "x1", source=self.src_none_theta, **strip)
+        self.r_none_i = self.dev.vstrip("x0", "x1", source=self.src_none_i, **strip)
         rb = self.dev.multi_line("xs", "ys", source=self.src_bounds, line_color="color",
                                  line_dash="dashed", line_width=1.2)
         self.src_theta = {}
@@ -261,6 +292,10 @@ class Figures:
             self.src_theta[m].data = theta_data(view, m)
             self.src_i[m].data = i_data(view, m, x_axis)
         self.src_bounds.data = bounds_data(view, x_axis)
+        self.src_none_theta.data = no_solution_data(view)
+        self.src_none_i.data = no_solution_data(view, x_axis)
+        none = [LegendItem(label="no real solution (shaded)", renderers=[self.r_none_theta])] \
+            if self.src_none_theta.data["x0"] else []
         items = []
         for m in MODEL_ORDER:
             if m in view.curves:
@@ -270,11 +305,11 @@ class Figures:
                     vals = [r.params[view.family] for r in view.curves[m]]
                     label += f" ({SYMBOLS[view.family]} {min(vals):g}…{max(vals):g}, dark→light)"
                 items.append(LegendItem(label=label, renderers=[self.r_theta[m]]))
-        self.theta_legend.items = items
+        self.theta_legend.items = items + none
         self.i_legend.items = [LegendItem(label="±φ/2 (free-rotating bounds)", renderers=[self._rb])] + [
             LegendItem(label=it.label, renderers=[self.r_i[m]])
             for it, m in zip(items, [m for m in MODEL_ORDER if m in view.curves])
-        ]
+        ] + ([LegendItem(label="no real solution (shaded)", renderers=[self.r_none_i])] if none else [])
         self.dev.xaxis.axis_label = X_AXES[x_axis]
         note = "\n".join(_short_note(n) for n in view.notes)
         self.note_theta.text = note
@@ -293,7 +328,8 @@ class Figures:
             src.data = {k: [] for k in src.data}
 
     def sources(self):
-        return [self.src_E, self.src_D, self.src_strain_now, self.src_bounds, self.src_theta_now,
+        return [self.src_E, self.src_D, self.src_strain_now, self.src_bounds, self.src_none_theta,
+                self.src_none_i, self.src_theta_now,
                 self.src_i_now, *self.src_theta.values(), *self.src_i.values()]
 
 

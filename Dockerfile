@@ -1,0 +1,35 @@
+# The rpam explorer:  docker build -t rpam . && docker run -p 5006:5006 rpam
+# then open http://localhost:5006/ . Serving another host name? Set the websocket origin:
+#   docker run -p 8080:5006 -e RPAM_ALLOW_ORIGIN=example.org:8080 rpam
+FROM python:3.11-slim
+
+ENV PYTHONDONTWRITEBYTECODE=1 \
+    PYTHONUNBUFFERED=1 \
+    PIP_NO_CACHE_DIR=1 \
+    PIP_DISABLE_PIP_VERSION_CHECK=1 \
+    NUMBA_CACHE_DIR=/tmp/numba-cache \
+    RPAM_ADDRESS=0.0.0.0 \
+    RPAM_PORT=5006 \
+    RPAM_ALLOW_ORIGIN=localhost:5006,127.0.0.1:5006
+
+# a non-root user runs the server
+RUN useradd --create-home --uid 10001 --shell /usr/sbin/nologin rpam
+
+WORKDIR /srv/rpam
+# the project, installed with pip (with the app's extra: panel, bokeh, param, holoviews)
+COPY pyproject.toml README.md LICENSE ./
+COPY rpam ./rpam
+RUN pip install ".[app]"
+# the served app and its one serve entry point (app/serve.py holds the panel serve argv)
+COPY app ./app
+
+USER rpam
+EXPOSE 5006
+
+# /liveness is panel serve's --liveness endpoint (set by app/serve.py)
+HEALTHCHECK --interval=30s --timeout=5s --start-period=40s --retries=3 \
+  CMD ["python", "-c", "import os, sys, urllib.request; u = 'http://127.0.0.1:%s/liveness' % os.environ.get('RPAM_PORT', '5006'); sys.exit(0 if urllib.request.urlopen(u, timeout=4).status == 200 else 1)"]
+
+# panel serve on 0.0.0.0 (RPAM_ADDRESS) with --liveness, the allowed websocket origin from
+# RPAM_ALLOW_ORIGIN, and TCP_NODELAY on the websockets: see app/rpam_explorer/serving.py
+CMD ["python", "app/serve.py"]
