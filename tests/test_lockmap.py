@@ -320,3 +320,14 @@ def test_cli_bad_input_exits_2_with_one_line(args, name, capsys):
     err = captured.err.strip().splitlines()
     assert len(err) == 1 and name in err[0] and err[0].startswith("rpam: error:")
     assert captured.out == ""
+
+
+def test_plot_lock_map_with_markers(tmp_path):
+    from rpam._plot_lockmap import plot_lock_map, save_png
+
+    m = rpam.lock_map((-2.0, 2.0), (0.0, 1.0), n=(21, 6))
+    pts = [rpam.where("revised-double-shearing", phi=35, h=2.0), rpam.where("double-shearing", phi=20)]
+    fig = plot_lock_map(m, points=pts)
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert any("revised" in s and "locked" in s for s in labels)
+    assert save_png(fig, tmp_path / "m.png").endswith("m.png")
