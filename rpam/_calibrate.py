@@ -29,6 +29,10 @@ MODEL = "revised-double-shearing"
 #: Default search range of h [-] and the coarse grid's size.
 H_RANGE = (0.05, 100.0)
 N_GRID = 32
+#: Above this h the coarse grid is solved only where needed (large h is the costly part).
+H_SPLIT = 20.0
+#: Probes per bracket and solve when refining the lock threshold.
+LOCK_PROBES = 7
 #: A root is accepted when the averaged i is this close to its level [deg].
 F_TOL = 1e-6
 MAX_ITER = 40
@@ -321,39 +325,67 @@ def calibrate_grid(
     ev = _Evaluator(theta0, A_v, om_v, (lo_w, hi_w))
     n_phi, n_t = phis.size, targets.size
 
-    # 1. coarse grid: every phi x every h in one batch
-    hg = np.geomspace(h_min, h_max, n_grid)
-    P, H = np.meshgrid(phis, hg, indexing="ij")
+    # 1. coarse geometric grid of h for every phi, in one batch.  Large h costs most (the
+    #    relaxation rate grows as h / sin phi), so the grid above H_SPLIT is solved only for
+    #    the phi that need it (a level above the averaged i at H_SPLIT, or no lock below it).
+    levels = np.stack([targets - tol, targets, targets + tol], axis=-1)  # (n_t, 3)
+    if h_max > H_SPLIT * 1.5 and h_min < H_SPLIT:
+        n1 = max(4, int(round(n_grid * math.log(H_SPLIT / h_min) / math.log(h_max / h_min))))
+        hg = np.concatenate([np.geomspace(h_min, H_SPLIT, n1),
+                             np.geomspace(H_SPLIT, h_max, max(n_grid - n1 + 1, 3))[1:]])
+    else:
+        n1 = n_grid
+        hg = np.geomspace(h_min, h_max, n_grid)
+    n_all = hg.size
+    mg = np.full((n_phi, n_all), np.nan)
+    lg = np.ones((n_phi, n_all), bool)
+    P, H = np.meshgrid(phis, hg[:n1], indexing="ij")
     m_flat, l_flat = ev(P, H)
-    mg = m_flat.reshape(n_phi, n_grid)
-    lg = l_flat.reshape(n_phi, n_grid)
+    mg[:, :n1] = m_flat.reshape(n_phi, n1)
+    lg[:, :n1] = l_flat.reshape(n_phi, n1)
+    n_eval = np.full(n_phi, n1)
+    if n_all > n1:
+        more = np.flatnonzero(~lg[:, n1 - 1] | (levels.max() >= mg[:, n1 - 1]))
+        if more.size:
+            P, H = np.meshgrid(phis[more], hg[n1:], indexing="ij")
+            m_flat, l_flat = ev(P, H)
+            mg[more, n1:] = m_flat.reshape(more.size, n_all - n1)
+            lg[more, n1:] = l_flat.reshape(more.size, n_all - n1)
+            n_eval[more] = n_all
 
     # 2. the locked branch: grid points above the last slipping one
     j0 = np.zeros(n_phi, int)
     for k in range(n_phi):
-        slip = np.flatnonzero(~lg[k])
+        slip = np.flatnonzero(~lg[k, :n_eval[k]])
         j0[k] = slip[-1] + 1 if slip.size else 0
-    has_branch = j0 < n_grid
-    # refine the lock threshold between grid points j0-1 (slipping) and j0 (locked)
+    has_branch = j0 < n_eval
+    # refine the lock threshold between grid points j0-1 (slipping) and j0 (locked):
+    # LOCK_PROBES interior points per bracket and solve, shrinking it LOCK_PROBES + 1 times
     h_lock = np.full(n_phi, np.nan)
     i_lock = np.full(n_phi, np.nan)
     need = np.flatnonzero(has_branch & (j0 > 0))
     a = np.log(hg[np.maximum(j0[need] - 1, 0)])
-    b = np.log(hg[np.minimum(j0[need], n_grid - 1)])
-    mb = mg[need, np.minimum(j0[need], n_grid - 1)]
+    b = np.log(hg[j0[need]]) if need.size else np.empty(0)
+    mb = mg[need, j0[need]] if need.size else np.empty(0)
+    frac = np.arange(1, LOCK_PROBES + 1) / (LOCK_PROBES + 1)
     while need.size and (b - a).max() > math.log(1.001):
-        mid = 0.5 * (a + b)
-        m, lk = ev(phis[need], np.exp(mid))
-        b = np.where(lk, mid, b)
-        mb = np.where(lk, m, mb)
-        a = np.where(lk, a, mid)
+        x = a[:, None] + (b - a)[:, None] * frac[None, :]
+        m, lk = ev(np.repeat(phis[need], LOCK_PROBES), np.exp(x).ravel())
+        m, lk = m.reshape(x.shape), lk.reshape(x.shape)
+        for r in range(need.size):
+            q = np.flatnonzero(lk[r])
+            if q.size:  # the first locked probe (locking is monotone in h)
+                b_new, mb[r] = x[r, q[0]], m[r, q[0]]
+                a[r] = x[r, q[0] - 1] if q[0] > 0 else a[r]
+                b[r] = b_new
+            else:
+                a[r] = x[r, -1]
     h_lock[need] = np.exp(b)
     i_lock[need] = mb
     full = np.flatnonzero(has_branch & (j0 == 0))
     i_lock[full] = mg[full, 0]  # the whole range locks: the branch starts at h_min
 
     # 3. roots of mean_i(h) = level on the branch, for levels target - tol, target, target + tol
-    levels = np.stack([targets - tol, targets, targets + tol], axis=-1)  # (n_t, 3)
     root = np.full((n_phi, n_t, 3), np.nan)
     mval = np.full((n_phi, n_t, 3), np.nan)
     status = np.zeros((n_phi, n_t, 3), int)  # 0 root, 1 below branch, 2 above range, 3 no branch
@@ -362,8 +394,8 @@ def calibrate_grid(
         if not has_branch[k]:
             status[k] = 3
             continue
-        xs = np.log(hg[j0[k]:])
-        ms = mg[k, j0[k]:]
+        xs = np.log(hg[j0[k]:n_eval[k]])
+        ms = mg[k, j0[k]:n_eval[k]]
         if j0[k] > 0:  # start the branch at the refined threshold
             xs = np.concatenate([[math.log(h_lock[k])], xs])
             ms = np.concatenate([[i_lock[k]], ms])
@@ -414,7 +446,7 @@ def calibrate_grid(
                 why = (f"an averaged i >= {i_lock[k]:.4g} deg at phi = {phis[k]:g} deg: below it "
                        f"the response slips (h < {h_lock[k]:.4g}) and no h locks at that i")
             elif st == 2:
-                why = (f"an averaged i < {mg[k, -1]:.4g} deg at phi = {phis[k]:g} deg, reached by "
+                why = (f"an averaged i < {mg[k, n_eval[k] - 1]:.4g} deg at phi = {phis[k]:g} deg, reached by "
                        f"h <= {h_max:g} (widen h_range)")
             else:
                 why = f"a phi at which some h in [{h_min:g}, {h_max:g}] locks (none does)"
