@@ -331,3 +331,12 @@ def test_plot_lock_map_with_markers(tmp_path):
     labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     assert any("revised" in s and "locked" in s for s in labels)
     assert save_png(fig, tmp_path / "m.png").endswith("m.png")
+
+
+def test_docstring_examples_run():
+    import doctest
+
+    from rpam import _lockmap
+
+    res = doctest.testmod(_lockmap)
+    assert res.attempted > 0 and res.failed == 0
