@@ -143,3 +143,9 @@ def test_cli_error_is_one_line(capsys):
     assert main(["calibrate", "--phi", "35", "--i", "5"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "i_target" in err
+
+
+def test_agrees_with_the_dimensionless_reduction(c35):
+    # rpam.h_for_mean_i solves the one-parameter equation du/dtau = 1 + a cos u - b cos tau
+    # (docs/theory.md) independently of this grid-and-root search on eq (30)
+    assert c35.h == pytest.approx(float(rpam.h_for_mean_i(-25.0, phi=35.0)), rel=1e-6)
