@@ -14,6 +14,7 @@ import math
 
 import panel as pn
 import param
+from panel.io import hold
 
 import rpam
 
@@ -180,6 +181,10 @@ class Explorer(pn.viewable.Viewer):
         return True
 
     def _publish(self, view):
+        with hold():  # every change of this solve goes to the browser as one message
+            self._publish_held(view)
+
+    def _publish_held(self, view):
         self._view = view
         self.figures.update(view, self.x_axis)
         self.figures.update_cursor(view, self._cursor_time(), self.x_axis)
@@ -261,8 +266,9 @@ class Explorer(pn.viewable.Viewer):
     def _on_cursor(self, *events):
         if self._view is not None:
             t = self._cursor_time()
-            self.figures.update_cursor(self._view, t, self.x_axis)
-            self._update_cursor_readout(t)
+            with hold():
+                self.figures.update_cursor(self._view, t, self.x_axis)
+                self._update_cursor_readout(t)
 
     # --- outputs ------------------------------------------------------------------------------
     def _show_messages(self, messages):
@@ -306,10 +312,13 @@ class Explorer(pn.viewable.Viewer):
     def _update_csv_choices(self):
         shown = [m for m in MODEL_ORDER if m in self._view.curves]
         objs = shown or list(MODEL_ORDER)
-        self.param.csv_model.objects = {rpam.MODELS[m].title: m for m in objs}
+        if list(self.param.csv_model.objects) != objs:
+            self.param.csv_model.objects = {rpam.MODELS[m].title: m for m in objs}
         if self.csv_model not in objs:
             self.csv_model = objs[0]
-        self._download.filename = self._csv_filename()
+        name = self._csv_filename()
+        if self._download.filename != name:
+            self._download.filename = name
 
     def _csv_filename(self):
         v = self._view

@@ -198,6 +198,7 @@ class Figures:
     """The three figures of one session and their data sources (named, for the browser tests)."""
 
     def __init__(self):
+        self._signatures = {}
         tools = "pan,wheel_zoom,box_zoom,reset,save"
         common = dict(tools=tools, sizing_mode="stretch_width", height=440,
                       output_backend="canvas", toolbar_location="above")
@@ -284,36 +285,57 @@ class Figures:
 
     # --- updates in place -------------------------------------------------------------------
     def update(self, view, x_axis="t"):
-        """New data for every source from one exploration (the figures are kept)."""
-        s = strain_data(view)
-        self.src_E.data = s["E"]
-        self.src_D.data = s["D"]
+        """New data for every source from one exploration (the figures are kept). Sources
+        whose content cannot have changed (the strain path when only the model's parameters
+        moved, models not shown) are left alone, so that less goes over the websocket."""
+        p = view.params
+        self._set(self.src_E, "E", (p["A"], p["omega"], p["t_end"]), lambda: strain_data(view)["E"])
+        self._set(self.src_D, "D", (p["A"], p["omega"], p["t_end"]), lambda: strain_data(view)["D"])
         for m in MODEL_ORDER:
-            self.src_theta[m].data = theta_data(view, m)
-            self.src_i[m].data = i_data(view, m, x_axis)
+            shown = m in view.curves
+            self._set(self.src_theta[m], ("theta", m), None if shown else "empty",
+                      lambda m=m: theta_data(view, m))
+            self._set(self.src_i[m], ("i", m), None if shown else ("empty",),
+                      lambda m=m: i_data(view, m, x_axis))
         self.src_bounds.data = bounds_data(view, x_axis)
-        self.src_none_theta.data = no_solution_data(view)
-        self.src_none_i.data = no_solution_data(view, x_axis)
-        none = [LegendItem(label="no real solution (shaded)", renderers=[self.r_none_theta])] \
-            if self.src_none_theta.data["x0"] else []
-        items = []
+        self._set(self.src_none_theta, "none-theta", None, lambda: no_solution_data(view))
+        self._set(self.src_none_i, "none-i", None, lambda: no_solution_data(view, x_axis))
+        has_none = bool(self.src_none_theta.data["x0"])
+        entries = []
         for m in MODEL_ORDER:
             if m in view.curves:
                 label = rpam.MODELS[m].title
-                n = len(view.curves[m])
-                if n > 1:
+                if len(view.curves[m]) > 1:
                     vals = [r.params[view.family] for r in view.curves[m]]
                     label += f" ({SYMBOLS[view.family]} {min(vals):g}…{max(vals):g}, dark→light)"
-                items.append(LegendItem(label=label, renderers=[self.r_theta[m]]))
-        self.theta_legend.items = items + none
-        self.i_legend.items = [LegendItem(label="±φ/2 (free-rotating bounds)", renderers=[self._rb])] + [
-            LegendItem(label=it.label, renderers=[self.r_i[m]])
-            for it, m in zip(items, [m for m in MODEL_ORDER if m in view.curves])
-        ] + ([LegendItem(label="no real solution (shaded)", renderers=[self.r_none_i])] if none else [])
-        self.dev.xaxis.axis_label = X_AXES[x_axis]
+                entries.append((m, label))
+        signature = (tuple(entries), has_none)
+        if self._signatures.get("legend") != signature:  # new legend items only when they change
+            none = "no real solution (shaded)"
+            self.theta_legend.items = [LegendItem(label=lb, renderers=[self.r_theta[m]]) for m, lb in entries] \
+                + ([LegendItem(label=none, renderers=[self.r_none_theta])] if has_none else [])
+            self.i_legend.items = [LegendItem(label="±φ/2 (free-rotating bounds)", renderers=[self._rb])] \
+                + [LegendItem(label=lb, renderers=[self.r_i[m]]) for m, lb in entries] \
+                + ([LegendItem(label=none, renderers=[self.r_none_i])] if has_none else [])
+            self._signatures["legend"] = signature
+        _assign(self.dev.xaxis[0], "axis_label", X_AXES[x_axis])
         note = "\n".join(_short_note(n) for n in view.notes)
-        self.note_theta.text = note
-        self.note_i.text = note
+        _assign(self.note_theta, "text", note)
+        _assign(self.note_i, "text", note)
+
+    def _set(self, src, key, signature, make):
+        """Replace ``src.data`` unless its content is known to be what ``signature`` names.
+
+        ``signature=None``: always replace. Empty strip sources are also left alone when
+        they stay empty."""
+        if signature is not None and self._signatures.get(key) == signature:
+            return
+        data = make()
+        if signature is None and key in ("none-theta", "none-i"):
+            if not data["x0"] and not src.data.get("x0"):
+                return
+        src.data = data
+        self._signatures[key] = signature
 
     def update_cursor(self, view, t, x_axis="t"):
         strain, th, ii, td, x_now, _ = cursor_data(view, t, x_axis)
@@ -326,11 +348,18 @@ class Figures:
     def release(self):
         for src in self.sources():
             src.data = {k: [] for k in src.data}
+        self._signatures.clear()
 
     def sources(self):
         return [self.src_E, self.src_D, self.src_strain_now, self.src_bounds, self.src_none_theta,
                 self.src_none_i, self.src_theta_now,
                 self.src_i_now, *self.src_theta.values(), *self.src_i.values()]
+
+
+def _assign(model, attr, value):
+    """Set a Bokeh property only when it changes (each change is a websocket message)."""
+    if getattr(model, attr) != value:
+        setattr(model, attr, value)
 
 
 def _short_note(note):

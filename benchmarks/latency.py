@@ -1,0 +1,228 @@
+"""Slider -> new data in the page: the explorer against two bare Bokeh-server floors.
+
+    python benchmarks/latency.py [--changes 30] [--warmup 5]
+
+Serves, each on a free port and in the same run:
+  (a) a bare Bokeh server page whose slider changes only a figure title, stock;
+  (b) the same page with TCP_NODELAY set on the server's websockets;
+  (c) the explorer, started as the README starts it (python app/serve.py, which applies
+      the TCP_NODELAY hook and drops Panel's 50 ms debounce on its sliders).
+Each page is driven in headless Chromium (Debian's /usr/bin/chromium): the φ slider's model
+value is set from inside the page, back to back, and the time is taken from setting it to
+the new data having arrived *and* the next animation frame (the repaint): for the floors,
+the title text; for the explorer, the θ_T–θ_D and i sources of every model shown (the strain
+path does not depend on φ, so the strain plot gets no new data). Prints p50/p95 of each and
+the ratios to the floors (targets: p50 <= 1.5x (a), p95 <= 2x (a), p50 <= 4x (b)).
+Never run by the test suite.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import textwrap
+import time
+import urllib.request
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+CHROMIUM = os.environ.get("RPAM_CHROMIUM", "/usr/bin/chromium")
+ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+        "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+
+BARE_APP = textwrap.dedent("""
+    from bokeh.io import curdoc
+    from bokeh.layouts import column
+    from bokeh.models import Slider
+    from bokeh.plotting import figure
+
+    p = figure(title="value 35", height=200, width=300)
+    p.title.name = "bench-title"
+    p.line([0, 1], [0, 1])
+    s = Slider(start=0.5, end=90, value=35, step=0.5, title="phi", name="bench-slider")
+    s.on_change("value", lambda attr, old, new: setattr(p.title, "text", f"value {new}"))
+    curdoc().add_root(column(s, p))
+""")
+
+# Bokeh server with TCP_NODELAY: the explorer's own hook, applied before bokeh serve starts.
+NODELAY_BOKEH = textwrap.dedent("""
+    import sys
+    sys.path.insert(0, {app!r})
+    from rpam_explorer.nodelay import apply_nodelay
+    apply_nodelay()
+    from bokeh.command.bootstrap import main
+    main(["bokeh", *sys.argv[1:]])
+""")
+
+# In-page timing: set the slider model's value, resolve on the first animation frame after
+# every watched model has changed the watched property.
+DRIVE = """async ([sliderSel, watch, values]) => {
+  const doc = Bokeh.documents[0];
+  const models = [...doc.all_models];
+  let slider;
+  if (sliderSel.name) slider = doc.get_model_by_name(sliderSel.name);
+  else slider = models.find((m) => m.start === sliderSel.start && m.end === sliderSel.end
+                                   && 'value_throttled' in m.properties && m.step !== undefined);
+  const targets = watch.map(([name, prop]) => [doc.get_model_by_name(name), prop]);
+  const out = [];
+  for (const v of values) {
+    const dt = await new Promise((resolve) => {
+      let pending = targets.length;
+      const slots = [];
+      const t0 = performance.now();
+      for (const [m, prop] of targets) {
+        const slot = () => {
+          m.properties[prop].change.disconnect(slot);
+          if (--pending === 0) requestAnimationFrame(() => resolve(performance.now() - t0));
+        };
+        m.properties[prop].change.connect(slot);
+        slots.push([m, prop, slot]);
+      }
+      slider.value = v;
+      setTimeout(() => { for (const [m, p, s] of slots) m.properties[p].change.disconnect(s); resolve(NaN); }, 10000);
+    });
+    out.push(dt);
+  }
+  return out;
+}"""
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_http(url, proc, timeout=60):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            raise RuntimeError(f"server exited ({url})")
+        try:
+            with urllib.request.urlopen(url, timeout=2) as r:
+                if r.status == 200:
+                    return
+        except OSError:
+            time.sleep(0.3)
+    raise RuntimeError(f"no answer from {url}")
+
+
+def start_bare(tmp, nodelay):
+    port = free_port()
+    script = Path(tmp) / "bare.py"
+    script.write_text(BARE_APP)
+    serve = ["serve", str(script), "--port", str(port), "--address", "127.0.0.1",
+             "--allow-websocket-origin", f"127.0.0.1:{port}"]
+    if nodelay:
+        launcher = Path(tmp) / "nodelay_bokeh.py"
+        launcher.write_text(NODELAY_BOKEH.format(app=str(ROOT / "app")))
+        cmd = [sys.executable, str(launcher), *serve]
+    else:
+        cmd = [sys.executable, "-m", "bokeh", *serve]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    url = f"http://127.0.0.1:{port}/bare"
+    wait_http(url, proc)
+    return proc, url
+
+
+def start_explorer():
+    port = free_port()
+    env = dict(os.environ, RPAM_PORT=str(port))
+    proc = subprocess.Popen([sys.executable, str(ROOT / "app" / "serve.py")], cwd=ROOT, env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    wait_http(f"http://127.0.0.1:{port}/liveness", proc)
+    return proc, f"http://127.0.0.1:{port}/"
+
+
+def measure(browser, url, slider, watch, values, ready):
+    page = browser.new_page(viewport={"width": 1500, "height": 1100})
+    try:
+        page.goto(url)
+        page.wait_for_function(ready, timeout=60000)
+        page.wait_for_timeout(1000)
+        return page.evaluate(DRIVE, [slider, watch, values])
+    finally:
+        page.close()
+
+
+def _shown(source, query):
+    """Whether a source gets new data for a link's model selection (all models by default)."""
+    if "models=" not in query or source == "i-bounds":
+        return True
+    models = query.split("models=")[1].split("&")[0].split(",")
+    return source.split("-", 1)[1] in models
+
+
+def stats(xs):
+    xs = sorted(x for x in xs if x == x)
+    p50 = statistics.median(xs)
+    p95 = xs[min(len(xs) - 1, int(round(0.95 * (len(xs) - 1))))]
+    return p50, p95
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--changes", type=int, default=30, help="slider changes measured (default 30)")
+    ap.add_argument("--warmup", type=int, default=5, help="changes before measuring (default 5)")
+    ap.add_argument("--query", default="", help="explorer link query, e.g. '?models=double-shearing'")
+    ap.add_argument("--only-explorer", action="store_true", help="skip the floors (quick checks)")
+    args = ap.parse_args(argv)
+    from playwright.sync_api import sync_playwright
+
+    n = args.warmup + args.changes
+    values = [35.0 - 0.5 * (k + 1) for k in range(n)]  # 34.5, 34, ... : each a new solve
+    explorer_watch = [[f"{plot}-{m}", "data"] for plot in ("theta", "i")
+                      for m in ("double-shearing", "revised-double-shearing", "cosserat",
+                                "free-rotating")] + [["i-bounds", "data"]]
+    procs = []
+    results = {}
+    with tempfile.TemporaryDirectory() as tmp, sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+        try:
+            floors = () if args.only_explorer else (("floor (a) bare Bokeh, stock", False),
+                                                    ("floor (b) bare Bokeh, TCP_NODELAY", True))
+            for key, nodelay in floors:
+                proc, url = start_bare(tmp, nodelay)
+                procs.append(proc)
+                ready = "() => window.Bokeh && Bokeh.documents.length && Bokeh.documents[0].get_model_by_name('bench-slider')"
+                results[key] = measure(browser, url, {"name": "bench-slider"},
+                                       [["bench-title", "text"]], values, ready)[args.warmup:]
+            proc, url = start_explorer()
+            procs.append(proc)
+            ready = ("() => window.Bokeh && Bokeh.documents.length && "
+                     "Bokeh.documents[0].get_model_by_name('theta-double-shearing').data.ys.length > 0")
+            results["explorer (python app/serve.py)"] = measure(
+                browser, url + args.query, {"start": 0.5, "end": 90},
+                [w for w in explorer_watch if _shown(w[0], args.query)], values, ready)[args.warmup:]
+        finally:
+            browser.close()
+            for p in procs:
+                p.terminate()
+                p.wait(10)
+
+    print(f"slider -> new data repainted, {args.changes} back-to-back changes "
+          f"(after {args.warmup} warm-up), ms")
+    figures = {}
+    for key, xs in results.items():
+        lost = sum(1 for x in xs if x != x)
+        p50, p95 = stats(xs)
+        figures[key] = (p50, p95)
+        print(f"  {key:40s} p50 {p50:7.1f}   p95 {p95:7.1f}" + (f"   ({lost} timed out)" if lost else ""))
+    if args.only_explorer:
+        return 0
+    a = figures["floor (a) bare Bokeh, stock"]
+    b = figures["floor (b) bare Bokeh, TCP_NODELAY"]
+    e = figures["explorer (python app/serve.py)"]
+    print(f"  explorer p50 / floor (a) p50 = {e[0] / a[0]:.2f}   (target <= 1.5)")
+    print(f"  explorer p95 / floor (a) p50 = {e[1] / a[0]:.2f}   (target <= 2)")
+    print(f"  explorer p50 / floor (b) p50 = {e[0] / b[0]:.2f}   (target <= 4)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
