@@ -297,7 +297,7 @@ class Figures:
                       lambda m=m: theta_data(view, m))
             self._set(self.src_i[m], ("i", m), None if shown else ("empty",),
                       lambda m=m: i_data(view, m, x_axis))
-        self.src_bounds.data = bounds_data(view, x_axis)
+        _replace(self.src_bounds, bounds_data(view, x_axis))
         self._set(self.src_none_theta, "none-theta", None, lambda: no_solution_data(view))
         self._set(self.src_none_i, "none-i", None, lambda: no_solution_data(view, x_axis))
         has_none = bool(self.src_none_theta.data["x0"])
@@ -334,16 +334,16 @@ class Figures:
         if signature is None and key in ("none-theta", "none-i"):
             if not data["x0"] and not src.data.get("x0"):
                 return
-        src.data = data
+        _replace(src, data)
         self._signatures[key] = signature
 
     def update_cursor(self, view, t, x_axis="t"):
         strain, th, ii, td, x_now, _ = cursor_data(view, t, x_axis)
-        self.src_strain_now.data = strain
-        self.src_theta_now.data = th
-        self.src_i_now.data = ii
-        self.span_theta.location = td
-        self.span_i.location = x_now
+        _replace(self.src_strain_now, strain)
+        _replace(self.src_theta_now, th)
+        _replace(self.src_i_now, ii)
+        _assign(self.span_theta, "location", td)
+        _assign(self.span_i, "location", x_now)
 
     def release(self):
         for src in self.sources():
@@ -356,6 +356,35 @@ class Figures:
                 self.src_i_now, *self.src_theta.values(), *self.src_i.values()]
 
 
+def _same(a, b):
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return np.shape(a) == np.shape(b) and np.array_equal(a, b, equal_nan=True)
+    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    try:
+        return bool(a == b) or (a != a and b != b)
+    except (TypeError, ValueError):
+        return False
+
+
+def _replace(src, data):
+    """New column data for ``src``, sending only the columns that changed.
+
+    When the columns and their lengths stay, only changed columns are updated (a Bokeh
+    ColumnDataChanged event with just those columns: e.g. the y arrays when only phi moved,
+    the x arrays being the same theta_D); otherwise the whole dict is replaced."""
+    old = src.data
+    if set(old) == set(data) and all(len(old[k]) == len(data[k]) for k in data) and all(
+        not isinstance(v, list) or all(np.shape(x) == np.shape(y) for x, y in zip(old[k], v))
+        for k, v in data.items()
+    ):
+        changed = {k: v for k, v in data.items() if not _same(old[k], v)}
+        if changed:
+            src.data.update(changed)
+        return
+    src.data = data
+
+
 def _assign(model, attr, value):
     """Set a Bokeh property only when it changes (each change is a websocket message)."""
     if getattr(model, attr) != value:
@@ -365,6 +394,5 @@ def _assign(model, attr, value):
 def _short_note(note):
     title, _, msg = note.partition(": ")
     if "no real solution" in msg:
-        n = msg.split(" samples masked")[0]
-        return f"{title}: no real solution at {n} samples (gaps) — |2 sin φ cos 2ωt| > 1, φ > 30°"
+        return f"{title}: no real solution in the shaded intervals — |2 sin φ cos 2ωt| > 1 (φ > 30°)"
     return note
