@@ -221,7 +221,7 @@ class Figures:
         ], location="top_right"))
 
         # --- theta_T against theta_D ---
-        self.theta = figure(title="θ_T against θ_D", x_axis_label="θ_D [°]",
+        self.theta = figure(title="θ_T against θ_D", x_axis_label="θ_D [°]", name="fig-theta", css_classes=["rpam-plot-theta"],
                             y_axis_label="θ_T [°]", **common)
         # --- i against t or theta_D ---
         self.dev = figure(title="Deviation i = θ_D − θ_T", x_axis_label=X_AXES["t"],

@@ -260,3 +260,25 @@ def test_play_moves_the_cursor(page, server):
 def test_the_server_sets_tcp_nodelay_on_its_websockets(page, server):
     open_page(page, server)
     assert "websocket TCP_NODELAY=1" in server.log()
+
+
+def test_a_users_zoom_is_kept_across_updates(page, server):
+    open_page(page, server)
+    box = page.locator(".rpam-plot-theta").first.bounding_box()
+    cx, cy = box["x"] + box["width"] * 0.5, box["y"] + box["height"] * 0.45
+    rng = """() => { const f = Bokeh.documents[0].get_model_by_name('fig-theta');
+                     return [f.x_range.start, f.x_range.end, f.y_range.start, f.y_range.end]; }"""
+    page.wait_for_timeout(500)
+    auto = page.evaluate(rng)
+    page.mouse.move(cx, cy)
+    page.mouse.down()
+    page.mouse.move(cx + 120, cy + 60, steps=8)  # the pan tool, active by default
+    page.mouse.up()
+    page.wait_for_timeout(300)
+    panned = page.evaluate(rng)
+    assert panned != auto
+    before = ys(page, "theta-double-shearing")
+    set_number(page, "rpam-phi", 22)
+    wait_changed(page, "theta-double-shearing", before)
+    page.wait_for_timeout(300)
+    assert page.evaluate(rng) == panned  # new data, same view
