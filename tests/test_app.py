@@ -214,3 +214,29 @@ def test_no_real_solution_is_shaded_where_the_solver_masks(ex):
     assert np.array_equal(covered, bad)
     ex.phi = 25.0
     assert ex.figures.src_none_i.data["x0"] == []
+
+
+def test_calibrate_h_view_is_rpam_calibrate_h(ex):
+    c = ex.calibrate()
+    expect = rpam.calibrate_h(35.0, -25.0, 1.0, theta0=45.0, A=ex.A, omega=ex.omega)
+    assert c.h == expect.h
+    assert f"{expect.h:.5g}" in ex._cal_result.object
+    ex._apply_calibrated_h()
+    assert ex.h == expect.h and "revised-double-shearing" in ex.models
+    assert ex.view.params["t_end"] == rpam.t_end_for_rotation(720.0, ex.omega)
+    mean = rpam.window_mean_i(ex.view.result("revised-double-shearing"), (120.0, 720.0))
+    assert abs(mean - -25.0) <= 1.0
+    ex.i_target = 5.0
+    assert ex.calibrate() is None
+    assert ex._cal_message.visible and "i_target" in ex._cal_message.object
+
+
+def test_lock_map_view_places_the_models_with_rpam_where(ex):
+    ex._build_lock()
+    data = ex._lock.src_points.data
+    p = rpam.where("revised-double-shearing", phi=35.0, h=2.0, A=ex.A, omega=ex.omega)
+    assert p.a in data["a"] and p.b in data["b"]
+    ex.h = 1.0
+    p1 = rpam.where("revised-double-shearing", phi=35.0, h=1.0, A=ex.A, omega=ex.omega)
+    assert p1.a in ex._lock.src_points.data["a"]
+    assert p1.state in ex._lock_text.object

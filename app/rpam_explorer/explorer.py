@@ -19,6 +19,7 @@ from panel.io import hold
 import rpam
 
 from . import query
+from . import views
 from .plots import MODEL_ORDER, Figures, family_text
 
 log = logging.getLogger(__name__)
@@ -78,6 +79,8 @@ class Explorer(pn.viewable.Viewer):
     csv_model = param.Selector(default="double-shearing",
                                objects={rpam.MODELS[m].title: m for m in MODEL_ORDER},
                                label="CSV of model")
+    i_target = param.Number(-25.0, step=1.0, label="Target averaged i [°] (measured)")
+    cal_tol = param.Number(1.0, step=0.1, label="Tolerance on the averaged i [°]")
 
     def __init__(self, session_args=None, **params):
         super().__init__(**params)
@@ -191,6 +194,7 @@ class Explorer(pn.viewable.Viewer):
         self._update_readouts()
         self._update_csv_choices()
         self._update_url()
+        self._update_lock()
 
     def _load_query(self, args):
         """Settings from a link. Text that is no number is reported by query.read, values out
@@ -368,12 +372,60 @@ class Explorer(pn.viewable.Viewer):
         self._caption.object = preset_caption(p)
         return ok
 
+    # --- extra views -----------------------------------------------------------------------
+    def calibrate(self):
+        """rpam.calibrate_h for the current phi, theta0, A, omega and the target i."""
+        try:
+            c = rpam.calibrate_h(self.phi, self.i_target, self.cal_tol, theta0=self.theta0,
+                                 A=self.A, omega=self.omega)
+        except rpam.ParameterError as err:
+            self._calibration = None
+            self._cal_message.param.update(object=str(err), visible=True)
+            self._cal_result.object = ""
+            self._use_h.disabled = True
+            return None
+        self._calibration = c
+        self._cal_message.param.update(object="", visible=False)
+        self._cal_result.object = views.calibration_text(c)
+        self._use_h.disabled = False
+        return c
+
+    def _apply_calibrated_h(self):
+        c = self._calibration
+        if c is None:
+            return
+        models = list(self.models)
+        if "revised-double-shearing" not in models:
+            models.append("revised-double-shearing")
+        self.param.update(h=c.h, models=[m for m in MODEL_ORDER if m in models],
+                          window_lo=c.window[0], window_hi=c.window[1], duration="rotation",
+                          rotation=max(self.rotation, c.window[1]))
+
+    def _on_tab(self, event):
+        if event.new == 1 and self._lock is None:
+            self._build_lock()
+
+    def _build_lock(self):
+        self._lock = views.LockFigure()
+        self._lock_col.objects = [pn.pane.Bokeh(self._lock.fig, sizing_mode="stretch_width"),
+                                  self._lock_text]
+        self._update_lock()
+
+    def _update_lock(self):
+        if self._lock is None:
+            return
+        pts = views.lock_points(self._current(), self.models)
+        self._lock.update(pts)
+        self._lock_text.object = views.lock_text(pts)
+
     def _on_session_destroyed(self, session_context):
         self._release()
 
     def _release(self):
         """Session closed: drop the results and the plotted data held for it."""
         self._view = None
+        self._calibration = None
+        self._lock = None
         self.figures.release()
 
     # --- layout ---------------------------------------------------------------------------
@@ -406,6 +458,23 @@ class Explorer(pn.viewable.Viewer):
                                         width=300, css_classes=["rpam-download"])
         self._w["csv_model"].param.watch(lambda e: setattr(self._download, "filename",
                                                            self._csv_filename()), "value")
+        # --- the "Calibrate h" view (rpam.calibrate_h) ---
+        self._w["i_target"] = W.FloatInput.from_param(self.param.i_target, css_classes=["rpam-i_target"], **sl)
+        self._w["cal_tol"] = W.FloatInput.from_param(self.param.cal_tol, css_classes=["rpam-cal_tol"], **sl)
+        self._cal_button = W.Button(label="Calibrate h (rpam.calibrate_h)", color="primary", width=300,
+                                    css_classes=["rpam-calibrate"])
+        self._cal_button.on_click(lambda e: self.calibrate())
+        self._use_h = W.Button(label="Use this h in the explorer", width=300, disabled=True,
+                               css_classes=["rpam-use-h"])
+        self._use_h.on_click(lambda e: self._apply_calibrated_h())
+        self._cal_result = pn.pane.Markdown("", css_classes=["rpam-calibration"], margin=(0, 10))
+        self._cal_message = pn.pane.Alert("", alert_type="danger", visible=False,
+                                          css_classes=["rpam-message", "rpam-msg-calibrate"])
+        self._calibration = None
+        # --- the "Lock map" view, built when first shown (rpam computes the map once per process)
+        self._lock = None
+        self._lock_text = pn.pane.Markdown("", css_classes=["rpam-lock-text"], margin=(0, 10))
+        self._lock_col = pn.Column(pn.pane.Markdown("Computing the lock map …"), sizing_mode="stretch_width")
         self._preset_buttons = []
         for name in PRESET_NAMES:
             p = rpam.PRESETS[name]
@@ -455,7 +524,26 @@ class Explorer(pn.viewable.Viewer):
                    sizing_mode="stretch_width"),
             sizing_mode="stretch_width",
         )
-        return pn.Row(sidebar, main, sizing_mode="stretch_width")
+        explorer = pn.Row(sidebar, main, sizing_mode="stretch_width")
+        lock = pn.Column(
+            pn.pane.Markdown(
+                "## Lock map\nUnder the designed field both rate models reduce to one forced phase "
+                "equation, du/dτ = 1 + a cos u − b cos τ (see docs/theory.md). Where ρ = 0 the "
+                "stress axes lock to the strain-rate axes (the paper's *stable delayed*); elsewhere "
+                "θ_T slips by whole turns. The markers move with the explorer's φ, h, A and ω.",
+                margin=(0, 10)),
+            self._lock_col, sizing_mode="stretch_width")
+        calib = pn.Column(
+            pn.pane.Markdown(
+                "## Calibrate h\nThe h of the revised double-shearing model that gives a measured "
+                "averaged deviation i over 120°–720° of rotation (paper §4.6, Fig 6), for the "
+                "explorer's φ, θ_T⁰, A and ω.", margin=(0, 10)),
+            self._w["i_target"], self._w["cal_tol"], self._cal_button, self._cal_message,
+            self._cal_result, self._use_h)
+        self._tabs = pn.Tabs(("Explorer", explorer), ("Lock map", lock), ("Calibrate h", calib),
+                             dynamic=False, sizing_mode="stretch_width", css_classes=["rpam-tabs"])
+        self._tabs.param.watch(self._on_tab, "active")
+        return self._tabs
 
 
 #: Settings reset together when the solver blames a control (a link's values).

@@ -282,3 +282,19 @@ def test_a_users_zoom_is_kept_across_updates(page, server):
     wait_changed(page, "theta-double-shearing", before)
     page.wait_for_timeout(300)
     assert page.evaluate(rng) == panned  # new data, same view
+
+
+def test_lock_map_and_calibrate_views(page, server):
+    watch = open_page(page, server)
+    page.get_by_text("Lock map", exact=True).first.click()
+    page.wait_for_function("""() => { const m = Bokeh.documents[0].get_model_by_name('lockmap-points');
+                                      return m && m.data.a.length === 2; }""", timeout=30000)
+    pts = data(page, "lockmap-points")
+    p = rpam.where("revised-double-shearing", phi=35.0, h=2.0)
+    assert p.a in pts["a"]
+    page.get_by_text("Calibrate h", exact=True).first.click()
+    page.locator(".rpam-calibrate button").first.click()
+    page.locator(".rpam-calibration").get_by_text("gives").wait_for(timeout=20000)
+    text = texts(page.locator(".rpam-calibration"))[0]
+    assert f"h = {rpam.calibrate_h(35.0, -25.0).h:.5g}" in text
+    assert not watch.external() and not watch.failed and not watch.errors
