@@ -85,14 +85,16 @@ def test_dockerfile_has_what_the_issue_requires():
 
 @pytest.mark.server
 def test_served_app_answers_page_and_liveness():
-    sys.path.insert(0, str(ROOT / "tests" / "browser"))
-    from conftest import start_server, stop_server
+    import importlib.util
 
-    s = start_server()
+    spec = importlib.util.spec_from_file_location("rpam_browser_served", ROOT / "tests" / "browser" / "served.py")
+    served = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(served)
+    s = served.start_server()
     try:
         with urllib.request.urlopen(s.url + "liveness", timeout=10) as r:
             assert r.status == 200
         with urllib.request.urlopen(s.url, timeout=60) as r:
             assert r.status == 200 and b"bokeh" in r.read()
     finally:
-        stop_server(s)
+        served.stop_server(s)

@@ -3,81 +3,29 @@ Chromium from Debian's package, never a downloaded browser."""
 
 from __future__ import annotations
 
-import os
-import socket
-import subprocess
-import sys
-import time
-import urllib.request
+import importlib.util
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
-APP = ROOT / "app"
-ARTIFACTS = ROOT / "test-artifacts"
-CHROMIUM = os.environ.get("RPAM_CHROMIUM", "/usr/bin/chromium")
-CHROMIUM_ARGS = [
-    "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-]
 
-if str(APP) not in sys.path:
-    sys.path.insert(0, str(APP))
+def _load_served():
+    path = Path(__file__).with_name("served.py")
+    spec = importlib.util.spec_from_file_location("rpam_browser_served", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
 
 
-def free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-class Server:
-    def __init__(self, proc, port, log_path):
-        self.proc, self.port, self.log_path = proc, port, log_path
-        self.url = f"http://127.0.0.1:{port}/"
-
-    def log(self):
-        return Path(self.log_path).read_text(errors="replace")
-
-
-def start_server(port=None, env=None):
-    """``python app/serve.py`` in a subprocess on a free port; returns once /liveness answers."""
-    port = port or free_port()
-    ARTIFACTS.mkdir(exist_ok=True)
-    log_path = ARTIFACTS / f"server-{port}.log"
-    e = dict(os.environ, RPAM_PORT=str(port), PYTHONUNBUFFERED="1", **(env or {}))
-    fh = open(log_path, "w")
-    proc = subprocess.Popen([sys.executable, str(APP / "serve.py")], cwd=ROOT, env=e,
-                            stdout=fh, stderr=subprocess.STDOUT)
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        if proc.poll() is not None:
-            raise RuntimeError(f"server exited: {log_path.read_text()}")
-        try:
-            with urllib.request.urlopen(f"http://127.0.0.1:{port}/liveness", timeout=2) as r:
-                if r.status == 200:
-                    return Server(proc, port, log_path)
-        except OSError:
-            time.sleep(0.3)
-    proc.kill()
-    raise RuntimeError(f"server did not come up: {log_path.read_text()}")
-
-
-def stop_server(server):
-    server.proc.terminate()
-    try:
-        server.proc.wait(10)
-    except subprocess.TimeoutExpired:
-        server.proc.kill()
-        server.proc.wait(5)
+served = _load_served()
+CHROMIUM, CHROMIUM_ARGS, ARTIFACTS = served.CHROMIUM, served.CHROMIUM_ARGS, served.ARTIFACTS
 
 
 @pytest.fixture(scope="session")
 def server():
-    s = start_server()
+    s = served.start_server()
     yield s
-    stop_server(s)
+    served.stop_server(s)
 
 
 @pytest.fixture(scope="session")
