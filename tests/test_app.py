@@ -158,7 +158,7 @@ def test_time_cursor_moves_the_markers(ex):
 def test_url_round_trip_restores_every_setting():
     a = Explorer()
     a.param.update(phi=27.5, h=3.25, theta0=10.0, family="theta0", family_values="0, 30",
-                   models=["double-shearing", "coaxial"], x_axis="theta_D")
+                   models=["double-shearing", "coaxial"], x_axis="theta_D", cursor=40)
     search = query.write(a.settings())
     from urllib.parse import parse_qs
     args = {k: [v.encode() for v in vs] for k, vs in parse_qs(search[1:]).items()}
@@ -172,6 +172,7 @@ def test_url_round_trip_restores_every_setting():
     ("phi", "nan"), ("phi", "abc"), ("phi", "1e999"), ("phi", "1e308"), ("phi", "-4"),
     ("theta0", "1e300"), ("h", "-7"), ("A", "0"), ("t_end", "-1"), ("dt", "0"), ("models", "xx"),
     ("family", "zeta"), ("values", "1,,x"), ("window_lo", "900"), ("zzz", "1"), ("phi", "9" * 600),
+    ("cursor", "9999"), ("cursor", "1.5"), ("x_axis", "sideways"),
 ])
 def test_hostile_link_values_give_a_message_and_safe_values(key, raw):
     args = {key: [raw.encode()]}

@@ -121,6 +121,7 @@ class Explorer(pn.viewable.Viewer):
         out = {k: getattr(self, k) for k in self._inputs()}
         out["values"] = out.pop("family_values")
         out["x_axis"] = self.x_axis
+        out["cursor"] = self.cursor
         return out
 
     def _current(self):
@@ -214,7 +215,7 @@ class Explorer(pn.viewable.Viewer):
 
         for key, msg in text_messages.items():
             add({"window_lo": "window", "window_hi": "window", "duration": "t_end",
-                 "x_axis": "url"}.get(key, key), msg)
+                 "x_axis": "url", "cursor": "url"}.get(key, key), msg)
         s = self._current()
         s.update({k: v for k, v in got.items() if k in s})
         if s["family"] != "none" and "family_values" not in got:
@@ -237,8 +238,9 @@ class Explorer(pn.viewable.Viewer):
         if view is None:  # pragma: no cover - the defaults always solve
             s = dict(defaults)
             view = self._explore(s, self.explore_kwargs(s))
-        if "x_axis" in got:
-            s["x_axis"] = got["x_axis"]
+        for key in ("x_axis", "cursor"):  # view settings, not solver inputs
+            if key in got:
+                s[key] = got[key]
         self.param.update(**s)
         self._show_messages(messages)
         self._publish(view)
@@ -273,6 +275,8 @@ class Explorer(pn.viewable.Viewer):
             with hold():
                 self.figures.update_cursor(self._view, t, self.x_axis)
                 self._update_cursor_readout(t)
+                if self._w["cursor"].direction == 0:  # not while playing: one link per stop
+                    self._update_url()
 
     # --- outputs ------------------------------------------------------------------------------
     def _show_messages(self, messages):

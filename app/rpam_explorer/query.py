@@ -13,10 +13,12 @@ from urllib.parse import urlencode
 
 #: Query keys holding one number, by explorer parameter.
 NUMBERS = ("phi", "h", "theta0", "A", "omega", "t_end", "rotation", "dt", "window_lo", "window_hi")
+#: Query keys holding a whole number, with its allowed range.
+INTEGERS = {"cursor": (0, 200)}
 #: Query keys holding one of a few words.
 WORDS = ("duration", "method", "family", "x_axis")
 #: Every key the explorer writes (and reads).
-KEYS = ("models",) + NUMBERS + WORDS + ("values",)
+KEYS = ("models",) + NUMBERS + WORDS + ("values",) + tuple(INTEGERS)
 MAX_TEXT = 500
 
 
@@ -78,6 +80,17 @@ def read(args, objects):
                 messages[key] = f"{key} = {_show(text)} from the link is not a finite number; default kept"
                 continue
             settings[key] = v
+        elif key in INTEGERS:
+            lo, hi = INTEGERS[key]
+            try:
+                v = int(text.strip())
+            except ValueError:
+                messages[key] = f"{key} = {_show(text)} from the link is not a whole number; default kept"
+                continue
+            if not lo <= v <= hi:
+                messages[key] = f"{key} = {v} from the link is not within {lo} … {hi}; default kept"
+                continue
+            settings[key] = v
         elif key in WORDS:
             if text in objects[key]:
                 settings[key] = text
@@ -112,5 +125,7 @@ def write(settings):
             v = ",".join(v)
         elif key in NUMBERS:
             v = repr(float(v))
+        elif key in INTEGERS:
+            v = str(int(v))
         pairs.append((key, v))
     return "?" + urlencode(pairs, safe=",")
