@@ -203,7 +203,11 @@ def main(argv=None):
             browser.close()
             for p in procs:
                 p.terminate()
-                p.wait(10)
+                try:
+                    p.wait(10)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+                    p.wait(5)
 
     print(f"slider -> new data repainted, {args.changes} back-to-back changes "
           f"(after {args.warmup} warm-up), ms")

@@ -15,6 +15,7 @@ import math
 import panel as pn
 import param
 from panel.io import hold
+from panel.io.state import set_curdoc
 
 import rpam
 
@@ -28,6 +29,8 @@ log = logging.getLogger(__name__)
 DEFAULT_MODELS = ["double-shearing", "revised-double-shearing", "cosserat", "coaxial", "free-rotating"]
 #: Presets offered (the paper's figure set-ups of rpam.PRESETS), in the paper's order.
 PRESET_NAMES = ("fig1", "fig2a", "fig2b", "fig3", "fig4a", "fig4b", "fig5")
+#: Delay of the text outputs after the last change [ms] (the plots are not delayed).
+TEXT_DELAY_MS = 120
 #: Positions of the time cursor over [0, t_end].
 CURSOR_STEPS = 200
 DEFAULT_VALUES = {
@@ -85,6 +88,7 @@ class Explorer(pn.viewable.Viewer):
     def __init__(self, session_args=None, **params):
         super().__init__(**params)
         self._view = None  # the last good rpam.Exploration
+        self._pending = None  # the scheduled text update, if any
         self._busy = False
         self.figures = Figures()
         self._messages = {c: pn.pane.Alert("", alert_type="danger", visible=False, margin=(0, 10),
@@ -192,10 +196,37 @@ class Explorer(pn.viewable.Viewer):
         self._view = view
         self.figures.update(view, self.x_axis)
         self.figures.update_cursor(view, self._cursor_time(), self.x_axis)
+        self._later(self._publish_text)
+
+    def _publish_text(self):
+        """The text outputs of the last solve: readouts, notes, CSV name, link, lock map."""
+        if self._view is None:
+            return
         self._update_readouts()
         self._update_csv_choices()
         self._update_url()
         self._update_lock()
+
+    def _later(self, fn):
+        """Run ``fn`` once the settings have been still for TEXT_DELAY_MS (at once when not
+        served). Re-laying out the page's text costs the browser tens of ms per change, so
+        while a slider moves only the plots follow it; the text catches up when it stops."""
+        doc = pn.state.curdoc if _served() else None
+        if doc is None:
+            fn()
+            return
+        if self._pending is not None:
+            try:
+                doc.remove_timeout_callback(self._pending)
+            except ValueError:
+                pass
+
+        def run():
+            self._pending = None
+            with set_curdoc(doc), hold(doc):
+                fn()
+
+        self._pending = doc.add_timeout_callback(run, TEXT_DELAY_MS)
 
     def _load_query(self, args):
         """Settings from a link. Text that is no number is reported by query.read, values out

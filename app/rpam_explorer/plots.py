@@ -200,7 +200,7 @@ class Figures:
     def __init__(self):
         self._signatures = {}
         tools = "pan,wheel_zoom,box_zoom,reset,save"
-        common = dict(tools=tools, sizing_mode="stretch_width", height=440,
+        common = dict(tools=tools, sizing_mode="stretch_width", height=380,
                       output_backend="canvas", toolbar_location="above")
         # --- strain path ---
         self.strain = figure(title="Strain path (eq 13): E circle and D circle", match_aspect=True,
