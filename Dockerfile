@@ -20,7 +20,7 @@ WORKDIR /srv/rpam
 COPY pyproject.toml README.md LICENSE ./
 COPY rpam ./rpam
 RUN pip install ".[app]"
-# the served app and its one serve entry point (app/serve.py holds the panel serve argv)
+# the served app and its one serve entry point (app/serve.py, run as python -m app.serve, holds the panel serve argv)
 COPY app ./app
 
 USER rpam
@@ -32,4 +32,4 @@ HEALTHCHECK --interval=30s --timeout=5s --start-period=40s --retries=3 \
 
 # panel serve on 0.0.0.0 (RPAM_ADDRESS) with --liveness, the allowed websocket origin from
 # RPAM_ALLOW_ORIGIN, and TCP_NODELAY on the websockets: see app/rpam_explorer/serving.py
-CMD ["python", "app/serve.py"]
+CMD ["python", "-m", "app.serve"]

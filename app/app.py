@@ -1,4 +1,4 @@
-"""The rpam explorer, served with ``python app/serve.py`` (or ``panel serve app/app.py``).
+"""The rpam explorer, served with ``python -m app.serve`` (or ``panel serve app/app.py``).
 
 Bokeh runs this script once per browser session, so each session gets its own Explorer;
 nothing mutable lives at module level.

@@ -1,4 +1,5 @@
-"""Serve the rpam explorer: ``python app/serve.py`` (see rpam_explorer/serving.py)."""
+"""Serve the rpam explorer: ``python -m app.serve`` from the repository root (or
+``python app/serve.py``); see rpam_explorer/serving.py for the argv and the environment."""
 
 import os
 import sys

@@ -5,7 +5,7 @@
 Serves, each on a free port and in the same run:
   (a) a bare Bokeh server page whose slider changes only a figure title, stock;
   (b) the same page with TCP_NODELAY set on the server's websockets;
-  (c) the explorer, started as the README starts it (python app/serve.py, which applies
+  (c) the explorer, started as the README starts it (python -m app.serve, which applies
       the TCP_NODELAY hook and drops Panel's 50 ms debounce on its sliders).
 Each page is driven in headless Chromium (Debian's /usr/bin/chromium): the φ slider's model
 value is set from inside the page, back to back, and the time is taken from setting it to
@@ -133,7 +133,7 @@ def start_bare(tmp, nodelay):
 def start_explorer():
     port = free_port()
     env = dict(os.environ, RPAM_PORT=str(port))
-    proc = subprocess.Popen([sys.executable, str(ROOT / "app" / "serve.py")], cwd=ROOT, env=env,
+    proc = subprocess.Popen([sys.executable, "-m", "app.serve"], cwd=ROOT, env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     wait_http(f"http://127.0.0.1:{port}/liveness", proc)
     return proc, f"http://127.0.0.1:{port}/"
@@ -196,7 +196,7 @@ def main(argv=None):
             procs.append(proc)
             ready = ("() => window.Bokeh && Bokeh.documents.length && "
                      "Bokeh.documents[0].get_model_by_name('theta-double-shearing').data.ys.length > 0")
-            results["explorer (python app/serve.py)"] = measure(
+            results["explorer (python -m app.serve)"] = measure(
                 browser, url + args.query, {"start": 0.5, "end": 90},
                 [w for w in explorer_watch if _shown(w[0], args.query)], values, ready)[args.warmup:]
         finally:
@@ -221,7 +221,7 @@ def main(argv=None):
         return 0
     a = figures["floor (a) bare Bokeh, stock"]
     b = figures["floor (b) bare Bokeh, TCP_NODELAY"]
-    e = figures["explorer (python app/serve.py)"]
+    e = figures["explorer (python -m app.serve)"]
     print(f"  explorer p50 / floor (a) p50 = {e[0] / a[0]:.2f}   (target <= 1.5)")
     print(f"  explorer p95 / floor (a) p50 = {e[1] / a[0]:.2f}   (target <= 2)")
     print(f"  explorer p50 / floor (b) p50 = {e[0] / b[0]:.2f}   (target <= 4)")

@@ -73,7 +73,7 @@ def test_dockerfile_has_what_the_issue_requires():
     assert re.search(r'^RUN pip install "\.\[app\]"$', text, re.M)
     assert "RPAM_ADDRESS=0.0.0.0" in text and "RPAM_ALLOW_ORIGIN=" in text
     assert re.search(r"^HEALTHCHECK .*", text, re.M) and "/liveness" in text
-    assert re.search(r'^CMD \["python", "app/serve.py"\]$', text, re.M)
+    assert re.search(r'^CMD \["python", "-m", "app.serve"\]$', text, re.M)
     assert re.search(r"^EXPOSE 5006$", text, re.M)
     # what the image copies exists, and the serve entry it runs is the tests' one
     for m in re.finditer(r"^COPY (.+) \S+$", text, re.M):

@@ -1,5 +1,6 @@
 """The one way the explorer is served: the ``panel serve`` argv, used by the README's
-command (``python app/serve.py``), the Dockerfile and the tests.
+command (``python -m app.serve`` from the repository root, or ``python app/serve.py``),
+the Dockerfile and the tests.
 
 Environment (all optional):
   RPAM_PORT            port (default 5006)

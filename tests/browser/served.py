@@ -1,5 +1,5 @@
 """Start and stop the served explorer the way the README and the Dockerfile start it
-(``python app/serve.py``, the one serve module), on a free port. Used by the browser tests'
+(``python -m app.serve``, the one serve module), on a free port. Used by the browser tests'
 conftest and by tests/test_app_serve.py (loaded by path, under a name of its own)."""
 
 from __future__ import annotations
@@ -41,13 +41,14 @@ class Server:
 
 
 def start_server(port=None, env=None):
-    """``python app/serve.py`` in a subprocess on a free port; returns once /liveness answers."""
+    """``python -m app.serve`` (the README's and the Dockerfile's command) in a subprocess on a
+    free port; returns once /liveness answers."""
     port = port or free_port()
     ARTIFACTS.mkdir(exist_ok=True)
     log_path = ARTIFACTS / f"server-{port}.log"
     e = dict(os.environ, RPAM_PORT=str(port), PYTHONUNBUFFERED="1", **(env or {}))
     fh = open(log_path, "w")
-    proc = subprocess.Popen([sys.executable, str(APP / "serve.py")], cwd=ROOT, env=e,
+    proc = subprocess.Popen([sys.executable, "-m", "app.serve"], cwd=ROOT, env=e,
                             stdout=fh, stderr=subprocess.STDOUT)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
