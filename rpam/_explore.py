@@ -16,7 +16,8 @@ from typing import Any, Mapping
 import numpy as np
 
 from ._analysis import window_mean_i
-from ._models import get_model
+from ._flows import make_flow
+from ._models import _shearing_coefficient, get_model
 from ._solve import DEFAULTS, solve_batch
 from ._validate import ParameterError, in_range, real_scalar
 
@@ -24,6 +25,7 @@ __all__ = [
     "FAMILY_PARAMETERS",
     "EXPLORE_MAX_EULER_STEPS",
     "EXPLORE_MAX_T_END",
+    "EXPLORE_MAX_ADAPTIVE_WORK",
     "Exploration",
     "explore",
     "depends_on",
@@ -41,6 +43,10 @@ MAX_FAMILY = 12
 EXPLORE_MAX_EULER_STEPS = 2.0e7
 #: Longest duration of one view [s] (the solver allows more; the explorer stays interactive).
 EXPLORE_MAX_T_END = 1000.0
+#: Largest adaptive work of one view, summed over its rate models: (rate scale of the field)
+#: x (4 max|c| + 1) x t_end [rad], the solver's own measure (its bound is 2e4). An adaptive
+#: solve costs about a millisecond per radian of it, so this keeps a view near one second.
+EXPLORE_MAX_ADAPTIVE_WORK = 1000.0
 
 
 def t_end_for_rotation(rotation, omega=None):
@@ -175,6 +181,33 @@ class Exploration:
         return batch.to_csv(vary=self.family)
 
 
+def _check_adaptive_work(models, fixed, family, vals, A, omega, t_end):
+    """Refuse, before any solve, a view whose adaptive solves would take seconds."""
+    rate = [m for m in models if get_model(m).integrated]
+    if not rate:
+        return
+    flow = make_flow("rpam", A=in_range("A", A), omega=in_range("omega", omega))
+    total = 0.0
+    for m in rate:
+        spec = get_model(m)
+        phis = vals if family == "phi" else (fixed["phi"],)
+        hs = (vals if family == "h" else (fixed["h"],)) if spec.uses_h else (None,)
+        try:
+            phi_r = np.radians([in_range("phi", p) for p in phis])
+            h_a = None if hs == (None,) else np.array([float(x) for x in hs])
+            c = np.abs(_shearing_coefficient(phi_r[:, None] if h_a is not None else phi_r,
+                                             h_a[None, :] if h_a is not None else None))
+        except (ParameterError, TypeError, ValueError):
+            return  # the solver names the bad input itself
+        total += flow.rate_scale() * (4.0 * float(np.max(c)) + 1.0) * t_end
+    if total > EXPLORE_MAX_ADAPTIVE_WORK:
+        raise ParameterError(
+            "t_end", t_end,
+            f"rate x duration <= {EXPLORE_MAX_ADAPTIVE_WORK:g} rad for the adaptive solves of one "
+            f"view in the explorer (here {total:.3g}): lower t_end, A or h, raise phi, or use Euler",
+        )
+
+
 def _values(family, values):
     if family is None:
         return ()
@@ -274,6 +307,9 @@ def explore(
                 f"(t_end / dt) x curves <= {EXPLORE_MAX_EULER_STEPS:.0e} Euler steps in the explorer "
                 f"(here {steps:.3g}): raise dt or shorten t_end",
             )
+
+    if method == "adaptive":
+        _check_adaptive_work(models, fixed, family, vals, A, omega, t_end)
 
     common = {"A": A, "omega": omega, "t_end": t_end, "n_points": n_points}
     curves = {}

@@ -87,6 +87,19 @@ def test_explore_keeps_the_server_interactive():
     with pytest.raises(ParameterError) as e:
         explore(["coaxial"], t_end=1e5)
     assert e.value.name == "t_end"
+    import time
+
+    t = time.perf_counter()
+    with pytest.raises(ParameterError) as e:  # refused before any solve
+        explore(["double-shearing", "revised-double-shearing"], phi=1.5, t_end=1000.0,
+                family="theta0", values=list(range(0, 120, 10)))
+    assert e.value.name == "t_end" and "explorer" in str(e.value)
+    assert time.perf_counter() - t < 0.5
+    # the paper's settings are far inside the bound, and the solver still names bad inputs
+    explore(["double-shearing", "revised-double-shearing"], family="h", values=[0.5, 10.0])
+    with pytest.raises(ParameterError) as e:
+        explore(["double-shearing"], phi=0.0)
+    assert e.value.name == "phi"
 
 
 def test_explore_without_models_still_has_the_strain_path():
