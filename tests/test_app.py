@@ -135,7 +135,7 @@ def test_presets_set_what_they_claim(ex, name):
     else:
         assert ex.family == "none"
     assert p["caption"] in ex._caption.object
-    assert f"see REPRODUCTION.md §{p['section']}" in ex._caption.object
+    assert f"see REPRODUCTION.md §{p['section']}" in ex._caption.object.replace("`", "")
 
 
 def test_readout_is_window_mean_i(ex):

@@ -563,7 +563,7 @@ class Explorer(pn.viewable.Viewer):
         lock = pn.Column(
             pn.pane.Markdown(
                 "## Lock map\nUnder the designed field both rate models reduce to one forced phase "
-                "equation, du/dτ = 1 + a cos u − b cos τ (see docs/theory.md). Where ρ = 0 the "
+                "equation, du/dτ = 1 + a cos u − b cos τ (see `docs/theory.md`). Where ρ = 0 the "
                 "stress axes lock to the strain-rate axes (the paper's *stable delayed*); elsewhere "
                 "θ_T slips by whole turns. The markers move with the explorer's φ, h, A and ω.",
                 margin=(0, 10)),
@@ -594,7 +594,7 @@ def _served():
 def preset_caption(p):
     """One line under the preset buttons: the figure, what it shows, and where it is checked."""
     sec = p.get("section", "")
-    return (f"**{p['title']}** — {p['caption']}. (Paper §{sec}; see REPRODUCTION.md §{sec}.)")
+    return (f"**{p['title']}** — {p['caption']}. (Paper §{sec}; see `REPRODUCTION.md` §{sec}.)")
 
 
 def _no_debounce(widget):

@@ -298,3 +298,26 @@ def test_lock_map_and_calibrate_views(page, server):
     text = texts(page.locator(".rpam-calibration"))[0]
     assert f"h = {rpam.calibrate_h(35.0, -25.0).h:.5g}" in text
     assert not watch.external() and not watch.failed and not watch.errors
+
+
+def test_preset_button_sets_up_the_figure(page, server, artifacts):
+    open_page(page, server)
+    page.locator(".preset-fig4b button").first.click()
+    page.wait_for_function("""() => { const m = Bokeh.documents[0].get_model_by_name('theta-revised-double-shearing');
+                                      return m.data.ys.length === 7; }""", timeout=20000)
+    p = rpam.get_preset("fig4b")
+    expect = rpam.solve_batch("revised-double-shearing", phi=p["phi"], h=p["values"], theta0=p["theta0"])
+    d = data(page, "theta-revised-double-shearing")
+    for k in range(len(p["values"])):
+        assert np.array_equal(np.array(d["ys"][k]), expect[k].theta_T)
+    assert data(page, "theta-double-shearing")["ys"] == []
+    caption = texts(page.locator(".rpam-caption"))[0]
+    assert p["caption"] in caption and "see REPRODUCTION.md §4.4" in caption
+    page.wait_for_function("() => location.search.includes('family=h')")
+    # no link in the page leads off this server (e.g. a file name turned into a URL)
+    hrefs = page.evaluate("""() => { const out = [];
+        const walk = (n) => { if (n.shadowRoot) walk(n.shadowRoot);
+          for (const c of n.children || []) { if (c.tagName === 'A' && c.href) out.push(c.href); walk(c); } };
+        walk(document.documentElement); return out; }""")
+    assert [h for h in hrefs if not h.startswith(server.url)] == []
+    page.screenshot(path=str(artifacts / "explorer-fig4b.png"), full_page=True)
