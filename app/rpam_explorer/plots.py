@@ -255,6 +255,8 @@ class Figures:
                                                         line_dash=dash)
                 self.r_i[m] = self.dev.multi_line("xs", "ys", source=self.src_i[m],
                                                   line_color="color", line_width=2, line_dash=dash)
+        for fig in (self.strain, self.theta, self.dev):
+            fig.toolbar.logo = None  # no link off this server (the explorer runs offline)
         for fig, rends in ((self.theta, self.r_theta), (self.dev, self.r_i)):
             fig.add_tools(HoverTool(renderers=list(rends.values()), tooltips=[("", "@label")]))
         self.theta_legend = Legend(items=[], click_policy="hide", ncols=2, margin=4, padding=4,

@@ -32,6 +32,7 @@ class LockFigure:
             height=520, sizing_mode="stretch_width", tools="pan,wheel_zoom,box_zoom,reset,save",
             name="fig-lockmap",
         )
+        self.fig.toolbar.logo = None
         mapper = LinearColorMapper(palette=Viridis256, low=0.0, high=float(np.nanmax(m.rho)) or 1.0)
         img = self.fig.image(image=[np.asarray(m.rho)], x=a0, y=b0, dw=a1 - a0, dh=b1 - b0,
                              color_mapper=mapper)
