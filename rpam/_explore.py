@@ -280,7 +280,16 @@ def explore(
     ------
     ParameterError
         The solver's own error for the first input out of range (its ``name`` is the
-        parameter; a family's values are checked under the family's name).
+        parameter; a family's values are checked under the family's name); or, under
+        ``t_end``/``dt``, a view beyond the explorer's interactive bounds
+        (:data:`EXPLORE_MAX_T_END`, :data:`EXPLORE_MAX_ADAPTIVE_WORK`,
+        :data:`EXPLORE_MAX_EULER_STEPS`), refused before any solve.
+
+    Examples
+    --------
+    >>> x = explore(["revised-double-shearing", "coaxial"], family="h", values=[1.0, 2.0])
+    >>> len(x.curves["revised-double-shearing"]), len(x.curves["coaxial"])
+    (2, 1)
     """
     models = tuple(models)
     for m in models:
