@@ -57,17 +57,17 @@ def main():
                                         atol=ADAPTIVE_ATOL))
     rk45 = median_time(lambda: solve_ivp(f28, (0, 20), [math.pi / 4], t_eval=np.linspace(0, 20, 2001)))
     adaptive = median_time(lambda: rpam.solve("double-shearing", phi=35))
-    print(f"{'what':58s} {'median':>10s} {'vs kernel':>10s}")
+    print(f"{'what':72s} {'median':>10s} {'vs kernel':>10s}")
     rows = [
         ("compiled Euler, 10^6 steps (dt = 2e-5, 20 s), rpam.solve", one),
         (f"compiled Euler, Table 1 column ({n_table / 1e6:.1f} M steps)", table),
         ("pure-Python Euler, 10^6 steps (timed on 10^5, x10)", py),
         ("scipy solve_ivp DOP853 rtol=atol=1e-12, 20 s", dop),
         ("scipy solve_ivp RK45 defaults, 20 s", rk45),
-        ("rpam.solve adaptive (DOP853 + result arrays), 20 s", adaptive),
+        ("rpam.solve adaptive (compiled Dormand-Prince 5(4) + result arrays), 20 s", adaptive),
     ]
     for name, t in rows:
-        print(f"{name:58s} {t * 1e3:8.2f} ms {t / one:9.2f}x")
+        print(f"{name:72s} {t * 1e3:8.2f} ms {t / one:9.2f}x")
     print(f"per Euler step: {one / 1e6 * 1e9:.1f} ns compiled, {py / 1e6 * 1e9:.1f} ns pure Python "
           f"({py / one:.0f}x)")
     print(f"targets: 10^6 steps < 50 ms: {'met' if one < 0.05 else 'MISSED'}; "

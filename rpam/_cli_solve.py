@@ -38,7 +38,7 @@ def add_parser(sub):
                    help="number of samples (default: 2001; with euler the densest grid "
                    "of at most 2001 samples on the steps)")
     p.add_argument("--method", choices=list(METHODS), default="adaptive",
-                   help="adaptive (DOP853, rtol=atol=1e-12) or euler (the paper's eq 32) "
+                   help="adaptive (compiled Dormand-Prince 5(4), rtol=atol=1e-12) or euler (the paper's eq 32) "
                    "(default: adaptive)")
     p.add_argument("--dt", type=float, help="Euler step [s] (required with --method euler; paper: 2e-5)")
     p.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of stdout")

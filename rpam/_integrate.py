@@ -14,11 +14,14 @@ from scipy.integrate import solve_ivp
 from ._models import _shearing_rate_rad
 from ._validate import MAX_EULER_STEPS, ParameterError
 
-__all__ = ["METHODS", "ADAPTIVE_RTOL", "ADAPTIVE_ATOL", "euler_grid", "integrate"]
+__all__ = ["METHODS", "ADAPTIVE_RTOL", "ADAPTIVE_ATOL", "euler_grid", "integrate", "integrate_scipy"]
 
-#: Tolerances of the adaptive method (DOP853), relative and absolute [rad].
+#: Tolerances of the adaptive method (compiled Dormand-Prince 5(4)), relative and
+#: absolute [rad], on the local error of every step.
 ADAPTIVE_RTOL = 1e-12
 ADAPTIVE_ATOL = 1e-12
+#: Steps one adaptive trajectory may take (the work bound of solve_batch stays far below).
+MAX_ADAPTIVE_STEPS = 50_000_000
 
 METHODS = ("adaptive", "euler")
 
@@ -31,7 +34,7 @@ class Stats:
     dt: float | None
     rtol: float | None
     atol: float | None
-    n_steps: int | None  # Euler steps per trajectory; None for adaptive (see nfev)
+    n_steps: int | None  # steps per trajectory (Euler), accepted steps of all (adaptive)
     nfev: int
     status: int
     message: str
@@ -89,25 +92,30 @@ def integrate(flow, coef, theta0, *, t_end, n_points, method, dt=None):
         stats = Stats("euler", float(dt), None, None, n_steps, n_steps * coef.size, 0, "Euler steps done")
         return t, theta, stats
 
+    from ._kernels import dopri5_kernel
+
+    t = np.linspace(0.0, t_end, n_points)
+    p0, p1 = flow.params()
+    theta, n_acc, n_rej, nfev, status = dopri5_kernel(
+        flow.code, p0, p1, coef, theta0, t, ADAPTIVE_RTOL, ADAPTIVE_ATOL, MAX_ADAPTIVE_STEPS
+    )
+    if status != 0:  # pragma: no cover - the work bound of solve_batch keeps us below it
+        raise RuntimeError("adaptive integration needed more than the allowed steps")
+    stats = Stats(
+        "adaptive", None, ADAPTIVE_RTOL, ADAPTIVE_ATOL, int(n_acc), int(nfev), 0,
+        f"Dormand-Prince 5(4): {n_acc} steps accepted, {n_rej} rejected",
+    )
+    return t, theta, stats
+
+
+def integrate_scipy(flow, coef, theta0, *, t_end, n_points):
+    """The same problem by scipy's DOP853 (rtol = atol = 1e-12): an independent check."""
     t = np.linspace(0.0, t_end, n_points)
 
     def rhs(time, y):
         D11, D22, D12, W12 = flow.rates(time)
         return _shearing_rate_rad(y, D11, D22, D12, W12, coef)
 
-    sol = solve_ivp(
-        rhs,
-        (0.0, t_end),
-        theta0,
-        method="DOP853",
-        t_eval=t,
-        rtol=ADAPTIVE_RTOL,
-        atol=ADAPTIVE_ATOL,
-    )
-    if sol.status != 0 or sol.y.shape[1] != t.size:  # pragma: no cover - bounded inputs
-        raise RuntimeError(f"adaptive integration failed: {sol.message}")
-    stats = Stats(
-        "adaptive", None, ADAPTIVE_RTOL, ADAPTIVE_ATOL, None, int(sol.nfev), int(sol.status),
-        str(sol.message),
-    )
-    return t, sol.y, stats
+    sol = solve_ivp(rhs, (0.0, t_end), np.asarray(theta0, dtype=float), method="DOP853", t_eval=t,
+                    rtol=ADAPTIVE_RTOL, atol=ADAPTIVE_ATOL)
+    return t, sol.y

@@ -79,5 +79,92 @@ def euler_kernel(flow, p0, p1, coef, theta0, dt, stride, n_out):
 def warm_up():
     """Compile (or load from the cache) every kernel once; returns nothing."""
     one = np.ones(1)
-    euler_kernel(0, 1.0, 1.0, one, one, 1e-3, 1, 2)
-    euler_kernel(1, 1.0, 0.0, one, one, 1e-3, 1, 2)
+    grid = np.linspace(0.0, 1.0, 3)
+    for flow in (0, 1):
+        euler_kernel(flow, 1.0, 1.0, one, one, 1e-3, 1, 2)
+        dopri5_kernel(flow, 1.0, 1.0, one, one, grid, 1e-12, 1e-12, 1000)
+
+
+@_jit(inline="always")
+def _rate(flow, p0, p1, c, t, th):
+    D11, D22, D12, W12 = _flow_rates(flow, p0, p1, t)
+    return c * ((D11 - D22) * np.sin(2.0 * th) - 2.0 * D12 * np.cos(2.0 * th)) - W12
+
+
+@_jit()
+def dopri5_kernel(flow, p0, p1, coef, theta0, t_out, rtol, atol, max_steps):
+    """Dormand-Prince 5(4) with error control, stepping exactly onto every output time.
+
+    Each trajectory (one per entry of ``coef``/``theta0``, radians) has its own step-size
+    control, so a batch gives bit for bit what one solve per set gives. Local error
+    per step is kept below atol + rtol |theta| (Hairer, Norsett & Wanner, II.4; the
+    coefficients are those of Dormand & Prince 1980). Returns (theta, n_accepted,
+    n_rejected, nfev, status) with status 0 on success and -1 if a trajectory needed more
+    than ``max_steps`` steps.
+    """
+    n_sets = coef.shape[0]
+    n_out = t_out.shape[0]
+    out = np.empty((n_sets, n_out))
+    n_acc = 0
+    n_rej = 0
+    nfev = 0
+    status = 0
+    for k in range(n_sets):
+        c = coef[k]
+        y = theta0[k]
+        t = t_out[0]
+        out[k, 0] = y
+        f1 = _rate(flow, p0, p1, c, t, y)
+        nfev += 1
+        h = 1e-3 / max(abs(f1), 1e-3)
+        span = t_out[n_out - 1] - t_out[0]
+        if h > 0.01 * span:
+            h = 0.01 * span
+        j = 1
+        steps = 0
+        while j < n_out:
+            target = t_out[j]
+            room = target - t
+            landing = h >= room
+            hh = room if landing else h
+            f2 = _rate(flow, p0, p1, c, t + hh * (1.0 / 5.0), y + hh * (f1 / 5.0))
+            f3 = _rate(flow, p0, p1, c, t + hh * (3.0 / 10.0),
+                       y + hh * (3.0 / 40.0 * f1 + 9.0 / 40.0 * f2))
+            f4 = _rate(flow, p0, p1, c, t + hh * (4.0 / 5.0),
+                       y + hh * (44.0 / 45.0 * f1 - 56.0 / 15.0 * f2 + 32.0 / 9.0 * f3))
+            f5 = _rate(flow, p0, p1, c, t + hh * (8.0 / 9.0),
+                       y + hh * (19372.0 / 6561.0 * f1 - 25360.0 / 2187.0 * f2
+                                 + 64448.0 / 6561.0 * f3 - 212.0 / 729.0 * f4))
+            f6 = _rate(flow, p0, p1, c, t + hh,
+                       y + hh * (9017.0 / 3168.0 * f1 - 355.0 / 33.0 * f2 + 46732.0 / 5247.0 * f3
+                                 + 49.0 / 176.0 * f4 - 5103.0 / 18656.0 * f5))
+            y5 = y + hh * (35.0 / 384.0 * f1 + 500.0 / 1113.0 * f3 + 125.0 / 192.0 * f4
+                           - 2187.0 / 6784.0 * f5 + 11.0 / 84.0 * f6)
+            t_new = target if landing else t + hh
+            f7 = _rate(flow, p0, p1, c, t_new, y5)
+            nfev += 6
+            err = hh * (71.0 / 57600.0 * f1 - 71.0 / 16695.0 * f3 + 71.0 / 1920.0 * f4
+                        - 17253.0 / 339200.0 * f5 + 22.0 / 525.0 * f6 - 1.0 / 40.0 * f7)
+            scale = atol + rtol * max(abs(y), abs(y5))
+            e = abs(err) / scale
+            if e <= 1.0:
+                t = t_new
+                y = y5
+                f1 = f7  # first same as last
+                n_acc += 1
+                if landing:
+                    out[k, j] = y
+                    j += 1
+                fac = 5.0 if e == 0.0 else min(5.0, max(0.2, 0.9 * e ** -0.2))
+                h_next = hh * fac
+                h = max(h, h_next) if landing else h_next
+            else:
+                n_rej += 1
+                h = hh * max(0.2, 0.9 * e ** -0.2)
+            steps += 1
+            if steps > max_steps:
+                status = -1
+                for m in range(j, n_out):
+                    out[k, m] = np.nan
+                break
+    return out, n_acc, n_rej, nfev, status

@@ -71,7 +71,8 @@ def solve(
         fall on steps (n_points - 1 divides t_end/dt), and the default is the densest
         such grid of at most 2001 samples.
     method : {"adaptive", "euler"}
-        ``adaptive``: DOP853 at rtol = atol = 1e-12 sampled on the grid.
+        ``adaptive``: compiled Dormand-Prince 5(4), local error below
+        1e-12 (1 + |theta|) rad per step, stepping onto every sample.
         ``euler``: the paper's integrator, eq (32), with step ``dt``.
     dt : float, optional
         Euler step [s] (required with ``method="euler"``, the paper uses 2e-5).
@@ -286,7 +287,7 @@ def solve_batch(
         i = None if theta_T is None else np.ma.MaskedArray(theta_D - theta_T.data, mask=theta_T.mask)
         eqs = f"{spec.equations} -> {spec.rpam_equations}" if flow == "rpam" else spec.equations
         if spec.integrated:
-            eqs += "; integrator: " + ("Euler (32)" if method == "euler" else "DOP853")
+            eqs += "; integrator: " + ("Euler (32)" if method == "euler" else "Dormand-Prince 5(4)")
         from . import __version__
 
         results.append(

@@ -66,6 +66,23 @@ def test_euler_is_first_order_and_adaptive_agrees_with_fine_euler():
     assert abs(err[2e-7]) < 1e-5
 
 
+@pytest.mark.parametrize("model,h", [("double-shearing", None), ("revised-double-shearing", 0.5),
+                                     ("revised-double-shearing", 2.0), ("revised-double-shearing", 300.0)])
+@pytest.mark.parametrize("flow", ["rpam", "simple-shear"])
+def test_adaptive_agrees_with_scipy_dop853(model, h, flow):
+    from rpam._flows import make_flow
+    from rpam._integrate import integrate_scipy
+    from rpam._models import _shearing_coefficient
+
+    kw = dict(A=None, omega=None) if flow == "rpam" else dict(gamma_dot=0.4)
+    r = rpam.solve(model, phi=30, h=h, theta0=10, flow=flow, **kw)
+    fl = make_flow(flow, A=A4, omega=W, gamma_dot=0.4)
+    _, y = integrate_scipy(fl, np.atleast_1d(_shearing_coefficient(math.radians(30), h)),
+                           [math.radians(10)], t_end=20, n_points=2001)
+    np.testing.assert_allclose(r.theta_T, np.degrees(y[0]), rtol=0, atol=5e-8)
+    assert r.stats.n_steps > 0 and r.stats.nfev >= 6 * r.stats.n_steps
+
+
 def test_adaptive_solution_satisfies_eq28():
     r = rpam.solve("double-shearing", phi=35, n_points=4001)
     th = np.radians(np.asarray(r.theta_T))

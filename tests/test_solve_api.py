@@ -106,10 +106,8 @@ def test_batch_equals_a_loop_of_single_solves(method, kw, model, extra):
             h = extra.get("h", [None] * 4)[j]
             one = rpam.solve(model, phi=p, theta0=t0, h=h, method=method, **kw)
             assert batch[k].params["phi"] == p and batch[k].params["theta0"] == t0
-            if method == "euler":
-                np.testing.assert_array_equal(batch.theta_T[k], one.theta_T)
-            else:
-                np.testing.assert_allclose(batch.theta_T[k], one.theta_T, atol=1e-8)
+            # each trajectory has its own steps (adaptive too): the same numbers bit for bit
+            np.testing.assert_array_equal(batch.theta_T[k], one.theta_T)
             k += 1
 
 
