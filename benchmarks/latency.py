@@ -59,9 +59,10 @@ NODELAY_BOKEH = textwrap.dedent("""
     main(["bokeh", *sys.argv[1:]])
 """)
 
-# In-page timing: set the slider model's value, resolve on the first animation frame after
-# every watched model has changed the watched property.
-DRIVE = """async ([sliderSel, watch, values]) => {
+# In-page timing, shared with benchmarks/load.py: find the slider and the watched models
+# (SETUP), then for one value set the slider model's value and resolve on the first
+# animation frame after every watched model has changed the watched property (CHANGE).
+SETUP = """
   const doc = Bokeh.documents[0];
   const models = [...doc.all_models];
   let slider;
@@ -69,25 +70,26 @@ DRIVE = """async ([sliderSel, watch, values]) => {
   else slider = models.find((m) => m.start === sliderSel.start && m.end === sliderSel.end
                                    && 'value_throttled' in m.properties && m.step !== undefined);
   const targets = watch.map(([name, prop]) => [doc.get_model_by_name(name), prop]);
+  const change = (v, timeoutMs) => new Promise((resolve) => {
+    let pending = targets.length;
+    const slots = [];
+    const t0 = performance.now();
+    for (const [m, prop] of targets) {
+      const slot = () => {
+        m.properties[prop].change.disconnect(slot);
+        if (--pending === 0) requestAnimationFrame(() => resolve(performance.now() - t0));
+      };
+      m.properties[prop].change.connect(slot);
+      slots.push([m, prop, slot]);
+    }
+    slider.value = v;
+    setTimeout(() => { for (const [m, p, s] of slots) m.properties[p].change.disconnect(s); resolve(NaN); }, timeoutMs);
+  });
+"""
+
+DRIVE = """async ([sliderSel, watch, values]) => {""" + SETUP + """
   const out = [];
-  for (const v of values) {
-    const dt = await new Promise((resolve) => {
-      let pending = targets.length;
-      const slots = [];
-      const t0 = performance.now();
-      for (const [m, prop] of targets) {
-        const slot = () => {
-          m.properties[prop].change.disconnect(slot);
-          if (--pending === 0) requestAnimationFrame(() => resolve(performance.now() - t0));
-        };
-        m.properties[prop].change.connect(slot);
-        slots.push([m, prop, slot]);
-      }
-      slider.value = v;
-      setTimeout(() => { for (const [m, p, s] of slots) m.properties[p].change.disconnect(s); resolve(NaN); }, 10000);
-    });
-    out.push(dt);
-  }
+  for (const v of values) out.push(await change(v, 10000));
   return out;
 }"""
 

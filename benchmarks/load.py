@@ -1,0 +1,215 @@
+"""Load test of the served explorer: N concurrent headless-Chromium sessions moving sliders.
+
+    python benchmarks/load.py [--sessions 10 25 50] [--seconds 30] [--think 2.0] [--num-procs 1]
+
+Starts the explorer the way the Dockerfile does (``python -m app.serve``, the one serve
+module, here with ``--num-procs`` as given), and, in the same run, the stock bare Bokeh
+page of benchmarks/latency.py as the floor (one session, back-to-back changes). Then, for
+each N, opens N sessions (one browser context each, in Debian's /usr/bin/chromium, at most
+five loading at a time), and once all are open has every session move the φ slider in a
+loop for ``--seconds``, waiting a random
+think time (uniform in [0.5, 1.5] x ``--think`` s, like a class of students) between
+changes. Each change is timed inside the page exactly as the latency benchmark times it:
+from setting the slider model's value to the new θ_T and i data of every model having
+arrived and repainted. Reports per N: changes measured, p50/p95 latency, the ratios to the
+floor's p50 and p95, errors (timed-out updates, page errors, failed or external requests,
+error lines in the server log) and the server's RSS. Target for N = 50: no errors and
+p95 <= 3x the floor. Traffic goes to 127.0.0.1 only; every loop is bounded in time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import importlib.util
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+_spec = importlib.util.spec_from_file_location("rpam_latency_bench", ROOT / "benchmarks" / "latency.py")
+latency = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(latency)
+
+# One session's loop, inside the page: change and time it as latency.py does, then think.
+LOOP = """async ([sliderSel, watch, seconds, think, seed]) => {""" + latency.SETUP + """
+  let x = seed;
+  const rand = () => { x = (x * 1103515245 + 12345) % 2147483648; return x / 2147483648; };
+  const out = [];
+  const stop = performance.now() + seconds * 1000;
+  let k = 0;
+  while (performance.now() < stop) {
+    const v = 20 + ((seed * 7 + k++) % 60) * 0.5 + 0.25;  // a new phi each time: a new solve
+    out.push(await change(v, 15000));
+    await new Promise((r) => setTimeout(r, think * 1000 * (0.5 + rand())));
+  }
+  return out;
+}"""
+
+READY = ("() => window.Bokeh && Bokeh.documents.length && "
+         "Bokeh.documents[0].get_model_by_name('theta-double-shearing') && "
+         "Bokeh.documents[0].get_model_by_name('theta-double-shearing').data.ys.length > 0")
+WATCH = [[f"{plot}-{m}", "data"] for plot in ("theta", "i")
+         for m in ("double-shearing", "revised-double-shearing", "cosserat", "free-rotating")] + [
+    ["i-bounds", "data"]]
+
+
+def rss_mb(pid):
+    """Resident memory [MB] of a process and its children (the --num-procs workers)."""
+    total = 0
+    pids = [pid]
+    try:
+        out = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout
+        pids += [int(p) for p in out.split()]
+    except OSError:
+        pass
+    for p in pids:
+        try:
+            for line in Path(f"/proc/{p}/status").read_text().splitlines():
+                if line.startswith("VmRSS:"):
+                    total += int(line.split()[1])
+        except OSError:
+            pass
+    return total / 1024
+
+
+def pct(xs, q):
+    xs = sorted(xs)
+    return xs[min(len(xs) - 1, int(round(q * (len(xs) - 1))))]
+
+
+def start_explorer(num_procs, log_path):
+    port = latency.free_port()
+    env = dict(os.environ, RPAM_PORT=str(port), RPAM_NUM_PROCS=str(num_procs))
+    log = open(log_path, "w")
+    proc = subprocess.Popen([sys.executable, "-m", "app.serve"], cwd=ROOT, env=env,
+                            stdout=log, stderr=subprocess.STDOUT)
+    latency.wait_http(f"http://127.0.0.1:{port}/liveness", proc)
+    return proc, f"http://127.0.0.1:{port}/"
+
+
+async def one_session(browser, url, seconds, think, seed, errors, ready, go):
+    """Open one session, report it ready, wait for the common start, then run the loop."""
+    ctx = await browser.new_context(viewport={"width": 1400, "height": 1000})
+    page = await ctx.new_page()
+    page.on("pageerror", lambda e: errors.append(f"pageerror: {e}"))
+    page.on("requestfailed", lambda r: errors.append(f"requestfailed: {r.url}"))
+    page.on("request", lambda r: None if r.url.startswith(("http://127.0.0.1", "ws://127.0.0.1", "data:", "blob:"))
+            else errors.append(f"external: {r.url}"))
+    try:
+        try:
+            await page.goto(url, timeout=300_000)
+            await page.wait_for_function(READY, timeout=300_000)
+        finally:
+            ready()
+        await go.wait()
+        return await page.evaluate(LOOP, [{"start": 0.5, "end": 90}, WATCH, seconds, think, seed])
+    except Exception as exc:  # a session that could not even run counts as an error
+        errors.append(f"session {seed}: {type(exc).__name__}: {exc}")
+        return []
+    finally:
+        await ctx.close()
+
+
+async def run_level(browser, url, n, seconds, think):
+    """Open n sessions (at most 5 loading at a time), then start every loop at once."""
+    errors: list[str] = []
+    go = asyncio.Event()
+    loading = asyncio.Semaphore(5)
+    left = [n]
+
+    def ready():
+        loading.release()
+        left[0] -= 1
+        if left[0] == 0:
+            go.set()
+
+    async def session(k):
+        await loading.acquire()
+        return await one_session(browser, url, seconds, think, 1 + k, errors, ready, go)
+
+    t0 = time.monotonic()
+    tasks = [asyncio.create_task(session(k)) for k in range(n)]
+    await go.wait()
+    t_open = time.monotonic() - t0
+    lat = await asyncio.gather(*tasks)
+    flat = [x for xs in lat for x in xs]
+    timed_out = sum(1 for x in flat if x != x)
+    return [x for x in flat if x == x], timed_out, errors, t_open
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--sessions", type=int, nargs="+", default=[10, 25, 50])
+    ap.add_argument("--seconds", type=float, default=30.0, help="loop time per level (default 30)")
+    ap.add_argument("--think", type=float, default=2.0, help="mean think time between changes [s]")
+    ap.add_argument("--num-procs", type=int, default=1, help="server processes (panel --num-procs)")
+    args = ap.parse_args(argv)
+    from playwright.async_api import async_playwright
+    from playwright.sync_api import sync_playwright
+
+    with tempfile.TemporaryDirectory() as tmp:
+        # the floor, measured in this run: stock bare Bokeh, one session, back to back
+        with sync_playwright() as pw:
+            b = pw.chromium.launch(executable_path=latency.CHROMIUM, args=latency.ARGS)
+            proc, url = latency.start_bare(tmp, nodelay=False)
+            try:
+                values = [35.0 - 0.5 * (k + 1) for k in range(35)]
+                ready = ("() => window.Bokeh && Bokeh.documents.length && "
+                         "Bokeh.documents[0].get_model_by_name('bench-slider')")
+                floor = latency.measure(b, url, {"name": "bench-slider"}, [["bench-title", "text"]],
+                                        values, ready)[5:]
+            finally:
+                proc.terminate()
+                proc.wait(10)
+                b.close()
+        f50, f95 = statistics.median(floor), pct(floor, 0.95)
+        print(f"floor: bare Bokeh page, stock, one session: p50 {f50:.1f} ms, p95 {f95:.1f} ms")
+
+        log_path = Path(tmp) / "server.log"
+        proc, url = start_explorer(args.num_procs, log_path)
+        try:
+            print(f"explorer: python -m app.serve, --num-procs {args.num_procs}; "
+                  f"idle RSS {rss_mb(proc.pid):.0f} MB; think time {args.think:g} s, "
+                  f"{args.seconds:g} s per level")
+            print(f"{'N':>4s} {'changes':>8s} {'p50 ms':>8s} {'p95 ms':>8s} {'p50/f50':>8s} "
+                  f"{'p95/f95':>8s} {'p95/f50':>8s} {'errors':>7s} {'RSS MB':>7s} {'open s':>7s}")
+
+            async def levels():
+                async with async_playwright() as pw:
+                    browser = await pw.chromium.launch(executable_path=latency.CHROMIUM,
+                                                       args=latency.ARGS)
+                    try:
+                        for n in args.sessions:
+                            lines_before = len(log_path.read_text(errors="replace").splitlines())
+                            xs, timed_out, errors, wall = await run_level(browser, url, n, args.seconds,
+                                                                          args.think)
+                            log_lines = log_path.read_text(errors="replace").splitlines()[lines_before:]
+                            server_errors = [ln for ln in log_lines
+                                             if "Traceback" in ln or " ERROR" in ln or "Exception" in ln]
+                            n_err = timed_out + len(errors) + len(server_errors)
+                            p50, p95 = (statistics.median(xs), pct(xs, 0.95)) if xs else (float("nan"),) * 2
+                            print(f"{n:4d} {len(xs):8d} {p50:8.1f} {p95:8.1f} {p50 / f50:8.2f} "
+                                  f"{p95 / f95:8.2f} {p95 / f50:8.2f} {n_err:7d} {rss_mb(proc.pid):7.0f} "
+                                  f"{wall:7.1f}", flush=True)
+                            for e in (errors + server_errors)[:5]:
+                                print(f"     error: {e[:200]}")
+                            if timed_out:
+                                print(f"     {timed_out} updates did not arrive within 15 s")
+                    finally:
+                        await browser.close()
+
+            asyncio.run(levels())
+        finally:
+            proc.terminate()
+            proc.wait(15)
+    print("target for N = 50: 0 errors and p95 <= 3x the floor")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,129 @@
+"""Soak test of the served explorer: open and close many browser sessions, watch server memory.
+
+    python benchmarks/soak.py [--sessions 200] [--warmup 20] [--concurrent 10]
+
+Starts the explorer the way the Dockerfile does (``python -m app.serve``, whose argv sets
+``--check-unused-sessions`` and ``--unused-session-lifetime`` so closed sessions are
+reaped), warms it up with ``--warmup`` sessions, then opens ``--sessions`` more in waves of
+``--concurrent`` (one browser context each, Debian's /usr/bin/chromium, 127.0.0.1 only).
+Each session waits for its plots, moves the φ slider once and closes. After each 50 the
+script waits for the server to reap the closed sessions and reads the server's RSS.
+Prints the RSS after warm-up, after every 50 sessions, and the growth per 100 sessions
+against the target of at most 5 MB per 100 sessions. Bounded: every wait has a timeout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import importlib.util
+import re
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _load(name):
+    spec = importlib.util.spec_from_file_location(f"rpam_bench_{name}", ROOT / "benchmarks" / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+load = _load("load")
+
+
+def reap_wait_s():
+    """How long the server keeps a closed session before it reaps it (from the serve argv)."""
+    sys.path.insert(0, str(ROOT / "app"))
+    from rpam_explorer.serving import argv
+
+    cmd = argv(port=0)
+    check = int(cmd[cmd.index("--check-unused-sessions") + 1])
+    life = int(cmd[cmd.index("--unused-session-lifetime") + 1])
+    return (check + life) / 1000 + 2.0
+
+
+async def one(browser, url, seed, errors):
+    ctx = await browser.new_context(viewport={"width": 1200, "height": 900})
+    page = await ctx.new_page()
+    page.on("pageerror", lambda e: errors.append(f"pageerror: {e}"))
+    try:
+        await page.goto(url, timeout=120_000)
+        await page.wait_for_function(load.READY, timeout=120_000)
+        await page.evaluate(load.LOOP, [{"start": 0.5, "end": 90}, load.WATCH, 0.001, 0.0, seed])
+    except Exception as exc:
+        errors.append(f"session {seed}: {type(exc).__name__}: {exc}")
+    finally:
+        await ctx.close()
+
+
+async def soak(url, pid, args, log_path):
+    from playwright.async_api import async_playwright
+
+    wait = reap_wait_s()
+    errors: list[str] = []
+    rows = []
+    async with async_playwright() as pw:
+        browser = await pw.chromium.launch(executable_path=load.latency.CHROMIUM, args=load.latency.ARGS)
+        try:
+            async def wave(start, count):
+                for k in range(start, start + count, args.concurrent):
+                    m = min(args.concurrent, start + count - k)
+                    await asyncio.gather(*(one(browser, url, 1 + k + j, errors) for j in range(m)))
+
+            t0 = time.monotonic()
+            await wave(0, args.warmup)
+            await asyncio.sleep(wait)
+            base = load.rss_mb(pid)
+            rows.append((0, base))
+            print(f"after warm-up ({args.warmup} sessions, reaped): RSS {base:.1f} MB", flush=True)
+            done = 0
+            while done < args.sessions:
+                step = min(50, args.sessions - done)
+                await wave(args.warmup + done, step)
+                done += step
+                await asyncio.sleep(wait)
+                rss = load.rss_mb(pid)
+                rows.append((done, rss))
+                print(f"after {done:4d} more sessions (reaped): RSS {rss:.1f} MB "
+                      f"({rss - base:+.1f} MB), {time.monotonic() - t0:.0f} s", flush=True)
+        finally:
+            await browser.close()
+    log = log_path.read_text(errors="replace")
+    server_errors = [ln for ln in log.splitlines() if "Traceback" in ln or " ERROR" in ln]
+    live = re.findall(r"live sessions: (\d+)", log)
+    return rows, errors, server_errors, live
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--sessions", type=int, default=200)
+    ap.add_argument("--warmup", type=int, default=20)
+    ap.add_argument("--concurrent", type=int, default=10)
+    args = ap.parse_args(argv)
+    with tempfile.TemporaryDirectory() as tmp:
+        log_path = Path(tmp) / "server.log"
+        proc, url = load.start_explorer(1, log_path)
+        try:
+            print(f"explorer: python -m app.serve; idle RSS {load.rss_mb(proc.pid):.1f} MB; "
+                  f"closed sessions reaped after {reap_wait_s():.0f} s")
+            rows, errors, server_errors, live = asyncio.run(soak(url, proc.pid, args, log_path))
+        finally:
+            proc.terminate()
+            proc.wait(15)
+    (n0, r0), (n1, r1) = rows[0], rows[-1]
+    per100 = (r1 - r0) / max(n1 - n0, 1) * 100
+    print(f"RSS growth: {r1 - r0:+.1f} MB over {n1 - n0} sessions = {per100:+.2f} MB per 100 sessions "
+          f"(target <= 5 MB per 100): {'met' if per100 <= 5 else 'MISSED'}")
+    print(f"errors: {len(errors)} in the browser, {len(server_errors)} in the server log")
+    for e in (errors + server_errors)[:5]:
+        print(f"  {e[:200]}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
