@@ -4,6 +4,7 @@ Chromium from Debian's package, never a downloaded browser."""
 from __future__ import annotations
 
 import importlib.util
+import os
 from pathlib import Path
 
 import pytest
@@ -31,7 +32,10 @@ def server():
 @pytest.fixture(scope="session")
 def browser_type_launch_args(browser_type_launch_args):
     if not Path(CHROMIUM).exists():
-        pytest.skip(f"{CHROMIUM} missing: tests/run.sh installs Debian's chromium")
+        msg = f"{CHROMIUM} missing: tests/run.sh installs Debian's chromium (as root)"
+        if os.environ.get("CI"):
+            pytest.fail(msg)  # in CI a missing browser is a broken install step, not a skip
+        pytest.skip(msg)
     return {**browser_type_launch_args, "executable_path": CHROMIUM, "args": CHROMIUM_ARGS}
 
 
