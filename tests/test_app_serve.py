@@ -1,11 +1,15 @@
-"""How the explorer is served: the one argv (README, Dockerfile, tests), the TCP_NODELAY
-hook, and the Dockerfile's required items (no Docker engine runs here)."""
+"""How the explorer is served: the one argv (README, Dockerfile, tests) and its checked
+settings, the TCP_NODELAY hook, the Dockerfile's required items (no Docker engine runs
+here), and, against the real server: the page and /liveness, no file served beyond the
+app's own assets, and serving with HOME and the numba cache unwritable."""
 
+import http.client
+import importlib.util
+import os
 import re
 import shlex
 import subprocess
 import sys
-import urllib.request
 from pathlib import Path
 
 import pytest
@@ -16,6 +20,25 @@ pytest.importorskip("panel")
 
 from rpam_explorer import serving  # noqa: E402
 from rpam_explorer.nodelay import apply_nodelay, is_applied  # noqa: E402
+
+SERVED_PY = ROOT / "tests" / "browser" / "served.py"
+_spec = importlib.util.spec_from_file_location("rpam_browser_served", SERVED_PY)
+served = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(served)
+
+SETTINGS = ("RPAM_PORT", "RPAM_ADDRESS", "RPAM_ALLOW_ORIGIN", "RPAM_ALLOW_ANY_ORIGIN", "RPAM_NUM_PROCS",
+            "BOKEH_ALLOW_WS_ORIGIN")
+
+
+@pytest.fixture
+def clean_env(monkeypatch):
+    for name in SETTINGS:
+        monkeypatch.delenv(name, raising=False)
+    return monkeypatch
+
+
+def option(cmd, name):
+    return cmd[cmd.index(name) + 1]
 
 
 def test_argv_serves_the_app_with_liveness_and_origins(monkeypatch):
@@ -35,6 +58,65 @@ def test_argv_serves_the_app_with_liveness_and_origins(monkeypatch):
     assert cmd[cmd.index("--address") + 1] == "0.0.0.0"
     origins = [cmd[k + 1] for k, a in enumerate(cmd) if a == "--allow-websocket-origin"]
     assert origins == ["example.org:8080", "other.net"]
+
+
+def test_argv_honours_num_procs_and_reaps_sessions(clean_env):
+    assert option(serving.argv(), "--num-procs") == "1"
+    assert option(serving.argv(), "--port") == "5006"
+    clean_env.setenv("RPAM_NUM_PROCS", "3")
+    clean_env.setenv("RPAM_PORT", " 8080 ")
+    cmd = serving.argv()
+    assert option(cmd, "--num-procs") == "3" and option(cmd, "--port") == "8080"
+    # a closed tab's session is dropped within 20 s: memory stays bounded for a class
+    assert int(option(cmd, "--check-unused-sessions")) + int(option(cmd, "--unused-session-lifetime")) <= 20000
+
+
+BAD_SETTINGS = [
+    ("RPAM_NUM_PROCS", "0", "an integer >= 1"),
+    ("RPAM_NUM_PROCS", "-1", "an integer >= 1"),
+    ("RPAM_NUM_PROCS", "two", "an integer >= 1"),
+    ("RPAM_PORT", "0", "an integer 1..65535"),
+    ("RPAM_PORT", "65536", "an integer 1..65535"),
+    ("RPAM_PORT", "http", "an integer 1..65535"),
+    ("RPAM_ALLOW_ORIGIN", "*", "RPAM_ALLOW_ANY_ORIGIN=1"),
+    ("RPAM_ALLOW_ORIGIN", "example.org:8080,*:5006", "RPAM_ALLOW_ANY_ORIGIN=1"),
+    ("RPAM_ALLOW_ANY_ORIGIN", "yes", "an integer 0..1"),
+    # Bokeh would take this list in place of the checked one (bokeh/server/views/ws.py)
+    ("BOKEH_ALLOW_WS_ORIGIN", "*", "use RPAM_ALLOW_ORIGIN"),
+]
+
+
+@pytest.mark.parametrize("name, value, allowed", BAD_SETTINGS)
+def test_a_bad_setting_stops_with_one_line_and_status_2(clean_env, capsys, name, value, allowed):
+    clean_env.setenv(name, value)
+    with pytest.raises(serving.ConfigError):
+        serving.argv()
+    with pytest.raises(SystemExit) as exc:
+        serving.main()
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and name in err and allowed in err, err
+    shown = value.split(",")[-1] if name == "RPAM_ALLOW_ORIGIN" else value
+    assert repr(shown) in err, err
+
+
+def test_a_bad_setting_from_the_real_command_is_one_line_not_a_traceback():
+    env = {k: v for k, v in os.environ.items() if k not in SETTINGS}
+    p = subprocess.run([sys.executable, "-m", "app.serve"], cwd=ROOT, env=dict(env, RPAM_NUM_PROCS="two"),
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    assert p.stderr.strip() == "python -m app.serve: RPAM_NUM_PROCS = 'two' is not allowed: an integer >= 1 (default 1)"
+
+
+def test_any_origin_only_when_asked_for_explicitly(clean_env):
+    with pytest.raises(serving.ConfigError):
+        serving.argv(allow_origin="*")
+    clean_env.setenv("RPAM_ALLOW_ANY_ORIGIN", "1")
+    cmd = serving.argv(allow_origin="*")
+    assert option(cmd, "--allow-websocket-origin") == "*"
+    # partial wildcards (one host, any port; an address range) are not "any origin"
+    clean_env.setenv("RPAM_ALLOW_ANY_ORIGIN", "0")
+    assert option(serving.argv(allow_origin="example.org:*"), "--allow-websocket-origin") == "example.org:*"
 
 
 def test_main_applies_the_nodelay_hook_before_serving(monkeypatch):
@@ -83,18 +165,118 @@ def test_dockerfile_has_what_the_issue_requires():
     assert ".git" in ignore and "test-artifacts" in ignore
 
 
-@pytest.mark.server
-def test_served_app_answers_page_and_liveness():
-    import importlib.util
+# --- against the real server --------------------------------------------------------------
 
-    spec = importlib.util.spec_from_file_location("rpam_browser_served", ROOT / "tests" / "browser" / "served.py")
-    served = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(served)
+def raw_get(port, path, timeout=60):
+    """GET ``path`` exactly as written (http.client leaves dots and escapes alone)."""
+    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=timeout)
+    try:
+        conn.putrequest("GET", path, skip_accept_encoding=True)
+        conn.endheaders()
+        r = conn.getresponse()
+        return r.status, r.getheader("Location"), r.read()
+    finally:
+        conn.close()
+
+
+def log_is_clean(log):
+    """No traceback, and no error from running app.py for a session (Bokeh logs no level)."""
+    return "Traceback" not in log and "Error running application handler" not in log
+
+
+def assert_serves_page_and_liveness(s):
+    assert raw_get(s.port, "/liveness", timeout=10)[0] == 200
+    status, _, body = raw_get(s.port, "/", timeout=120)
+    assert status == 200 and b"<title>rpam explorer</title>" in body and b"static/js/bokeh.min.js" in body
+    assert raw_get(s.port, "/liveness", timeout=10)[0] == 200
+    assert log_is_clean(s.log()), s.log()
+
+
+@pytest.fixture(scope="module")
+def server():
     s = served.start_server()
     try:
-        with urllib.request.urlopen(s.url + "liveness", timeout=10) as r:
-            assert r.status == 200
-        with urllib.request.urlopen(s.url, timeout=60) as r:
-            assert r.status == 200 and b"bokeh" in r.read()
+        yield s
+    finally:
+        served.stop_server(s)
+
+
+@pytest.mark.server
+def test_served_app_answers_page_and_liveness(server):
+    assert_serves_page_and_liveness(server)
+
+
+def first_line(path, min_len=20):
+    """A line of a file that no served asset contains: its first one of min_len characters."""
+    return next(ln for ln in Path(path).read_text().splitlines() if len(ln.strip()) >= min_len).encode()
+
+
+def leak_markers():
+    import panel
+
+    files = [ROOT / "app" / "app.py", ROOT / "rpam" / "_solve.py", ROOT / "app" / "rpam_explorer" / "serving.py",
+             ROOT / "README.md", ROOT / "pyproject.toml", panel.__file__]
+    return [first_line(f) for f in files] + [b"root:x:0:0:"]
+
+
+# Paths that would leak a source or a system file: the top level, Bokeh's /static
+# (bokeh/server/static) and /static/extensions/<name> (Panel's dist folder), the app's own
+# routes (/app/..., /liveness), Panel's /components/<module>/<class>/<attribute>/<path>
+# (a component's listed resources only), with dots plain, escaped and doubled slashes.
+LEAKY_PATHS = [
+    "/app.py", "/app/app.py", "/rpam/_solve.py", "/pyproject.toml", "/README.md", "/etc/passwd", "//etc/passwd",
+    "/static/../app.py", "/static/%2e%2e/%2e%2e/app/app.py", "/static/..%2f..%2fpyproject.toml",
+    "/static/%2e%2e%2f%2e%2e%2f%2e%2e%2f%2e%2e%2f%2e%2e%2f%2e%2e%2f%2e%2e%2f%2e%2e%2fetc%2fpasswd",
+    "/static//etc/passwd", "/static/js/../../__init__.py", "/static/js/%2e%2e/%2e%2e/%2e%2e/__init__.py",
+    "/static/extensions/../../../../etc/passwd", "/static/extensions/panel/..%2f..%2fpanel%2f__init__.py",
+    "/static/extensions/panel/%2e%2e/__init__.py", "/static/extensions/panel//etc/passwd",
+    "/static/extensions/panel/bundled/../../__init__.py", "/static/extensions/rpam/app.py",
+    "/app/static/../app.py", "/app/..%2fapp.py", "/app/../pyproject.toml", "/liveness/../app.py",
+    "/panel-preview/render/app/app.py",
+    "/components/..%2f..%2fapp.py", "/components/rpam_explorer.serving/APP/_css/app.py",
+    "/components/panel/Column/_stylesheets/../../../../app/app.py",
+    "/components/panel.io.server/ComponentResourceHandler/__file__/server.py",
+]
+
+
+@pytest.mark.server
+@pytest.mark.parametrize("path", LEAKY_PATHS)
+def test_no_file_is_served_beyond_the_apps_assets(server, path):
+    markers = leak_markers()
+    status, location, body = raw_get(server.port, path)
+    if 300 <= status < 400 and location:  # a redirect may stand, if where it leads serves no file
+        status, location, body = raw_get(server.port, location if location.startswith("/") else "/" + location)
+    assert status in (400, 403, 404) or 300 <= status < 400, (path, status, body[:200])
+    for m in markers:
+        assert m not in body, (path, m)
+
+
+@pytest.mark.server
+def test_the_assets_the_page_asks_for_are_served(server):
+    status, _, page = raw_get(server.port, "/")
+    assert status == 200
+    refs = sorted(set(re.findall(rb'(?:src|href)="\.?/?((?:static/|favicon)[^"?]*)', page)))
+    assert b"static/js/bokeh.min.js" in refs and b"static/extensions/panel/panel.min.js" in refs
+    for ref in refs:
+        status, _, body = raw_get(server.port, "/" + ref.decode())
+        assert status == 200 and len(body) > 0, ref
+
+
+@pytest.mark.server
+def test_components_route_imports_no_module_named_by_a_client(server):
+    # Panel would import the module named in the URL (here: print the Zen of Python)
+    status, _, _ = raw_get(server.port, "/components/this/s/_css/x.css")
+    assert status == 404
+    assert_serves_page_and_liveness(server)  # the log is flushed up to this request
+    assert "The Zen of Python" not in server.log()
+
+
+@pytest.mark.server
+def test_serves_with_home_and_the_numba_cache_unwritable():
+    s = served.start_server(env={"NUMBA_CACHE_DIR": "/proc/rpam-no-cache", "HOME": "/proc/rpam-nohome",
+                                 "XDG_CACHE_HOME": "/proc/rpam-nohome/.cache",
+                                 "MPLCONFIGDIR": "/proc/rpam-nohome/matplotlib"})
+    try:
+        assert_serves_page_and_liveness(s)
     finally:
         served.stop_server(s)

@@ -1,12 +1,19 @@
 """The one way the explorer is served: the ``panel serve`` argv, used by the README's
 command (``python -m app.serve`` from the repository root, or ``python app/serve.py``),
-the Dockerfile and the tests.
+the Dockerfile and the tests. docs/deployment.md says how to deploy it.
 
-Environment (all optional):
-  RPAM_PORT            port (default 5006)
+Environment (all optional; a bad value stops ``main`` with one line and exit status 2):
+  RPAM_PORT            port, 1..65535 (default 5006)
   RPAM_ADDRESS         address to bind (default 127.0.0.1; the Docker image sets 0.0.0.0)
   RPAM_ALLOW_ORIGIN    allowed websocket origin(s), comma-separated host[:port]
                        (default localhost:PORT and 127.0.0.1:PORT)
+  RPAM_ALLOW_ANY_ORIGIN  1 to accept an origin whose host is ``*`` (default 0: refused)
+  RPAM_NUM_PROCS       server processes, an integer >= 1 (default 1)
+
+Why a ``*`` origin is refused: the origin check is what stops any other web page that a
+student has open from opening a websocket to this server (the server has no login) and
+driving sessions on it; ``*`` turns the check off. Name the host[:port] the browsers type.
+BOKEH_ALLOW_WS_ORIGIN, if set, would replace this list inside Bokeh unchecked: it is refused.
 """
 
 from __future__ import annotations
@@ -19,15 +26,62 @@ from pathlib import Path
 APP = Path(__file__).resolve().parents[1] / "app.py"
 #: Liveness endpoint (``--liveness``): answers 200 while the server is up.
 LIVENESS = "liveness"
+#: Sessions: every 5 s, drop those with no open websocket for 15 s (a closed tab, or a page
+#: loaded by something that runs no script). A page whose websocket comes later still works:
+#: Bokeh makes the session again when it connects.
+CHECK_UNUSED_MS = 5000
+UNUSED_LIFETIME_MS = 15000
+
+
+class ConfigError(ValueError):
+    """A bad serve setting; the message is one line naming it, its value and what is allowed."""
+
+
+def _env_int(name, default, low, high=None):
+    raw = os.environ.get(name)
+    if raw is None or raw.strip() == "":
+        return default
+    allowed = f"an integer {low}..{high}" if high is not None else f"an integer >= {low}"
+    try:
+        value = int(raw.strip())
+    except ValueError:
+        value = None
+    if value is None or value < low or (high is not None and value > high):
+        raise ConfigError(f"{name} = {raw!r} is not allowed: {allowed} (default {default})")
+    return value
+
+
+def _any_host(origin):
+    """True for an origin that matches every host (Bokeh: ``*``, ``*:*``, ``*:PORT``)."""
+    return origin.rsplit(":", 1)[0] == "*"
 
 
 def argv(port=None, address=None, allow_origin=None, extra=()):
-    """The ``panel serve`` command line (a list), with every option the explorer needs."""
-    port = int(port if port is not None else os.environ.get("RPAM_PORT", 5006))
+    """The ``panel serve`` command line (a list), with every option the explorer needs.
+
+    Raises ConfigError for a bad RPAM_PORT, RPAM_NUM_PROCS or RPAM_ALLOW_ANY_ORIGIN, for an
+    origin whose host is ``*`` (from the argument or RPAM_ALLOW_ORIGIN) unless
+    RPAM_ALLOW_ANY_ORIGIN=1, and when BOKEH_ALLOW_WS_ORIGIN is set.
+    """
+    port = int(port) if port is not None else _env_int("RPAM_PORT", 5006, 1, 65535)
+    num_procs = _env_int("RPAM_NUM_PROCS", 1, 1)
+    any_origin = _env_int("RPAM_ALLOW_ANY_ORIGIN", 0, 0, 1)
+    if os.environ.get("BOKEH_ALLOW_WS_ORIGIN"):
+        raise ConfigError(
+            f"BOKEH_ALLOW_WS_ORIGIN = {os.environ['BOKEH_ALLOW_WS_ORIGIN']!r} is not allowed: it would "
+            "replace the checked origins; unset it and use RPAM_ALLOW_ORIGIN"
+        )
     address = address or os.environ.get("RPAM_ADDRESS", "127.0.0.1")
     origins = allow_origin or os.environ.get("RPAM_ALLOW_ORIGIN") or f"localhost:{port},127.0.0.1:{port}"
     if isinstance(origins, str):
         origins = [o.strip() for o in origins.split(",") if o.strip()]
+    for o in origins:
+        if _any_host(o) and not any_origin:
+            raise ConfigError(
+                f"RPAM_ALLOW_ORIGIN = {o!r} is not allowed: a '*' host lets any web page open a "
+                "websocket to this server; name the host[:port] the browsers use "
+                "(or set RPAM_ALLOW_ANY_ORIGIN=1 to accept any)"
+            )
     cmd = ["panel", "serve", str(APP), "--address", address, "--port", str(port)]
     for o in origins:
         cmd += ["--allow-websocket-origin", o]
@@ -35,19 +89,47 @@ def argv(port=None, address=None, allow_origin=None, extra=()):
         "--liveness", "--liveness-endpoint", LIVENESS,
         # the page at "/" (not only /app), and no CDN: every script and style from this server
         "--index", "app",
-        "--num-procs", "1",
-        "--check-unused-sessions", "5000", "--unused-session-lifetime", "15000",
+        "--num-procs", str(num_procs),
+        "--check-unused-sessions", str(CHECK_UNUSED_MS),
+        "--unused-session-lifetime", str(UNUSED_LIFETIME_MS),
     ]
     return cmd + list(extra)
 
 
+def guard_component_route():
+    """Panel's ``/components/<module>/...`` route imports the module the URL names before it
+    checks anything: any client could make the server import (run) any importable module,
+    app/app.py included. The explorer's pages never use the route; refuse it for a module
+    not already loaded (idempotent)."""
+    from panel.io.server import ComponentResourceHandler
+    from tornado.web import HTTPError
+
+    original = ComponentResourceHandler.parse_url_path
+    if getattr(original, "_rpam_guarded", False):
+        return
+
+    def parse_url_path(self, path):
+        if path.split("/", 1)[0] not in sys.modules:
+            raise HTTPError(404, "Module not found")
+        return original(self, path)
+
+    parse_url_path._rpam_guarded = True
+    ComponentResourceHandler.parse_url_path = parse_url_path
+
+
 def main(args=None):
-    """Apply the TCP_NODELAY hook to this process, then run ``panel serve`` in it."""
+    """Check the settings, apply the TCP_NODELAY hook and the /components guard to this
+    process, then run ``panel serve`` in it. A bad setting: one line, exit status 2."""
+    try:
+        cmd = argv() if args is None else args
+    except ConfigError as exc:
+        print(f"python -m app.serve: {exc}", file=sys.stderr)
+        raise SystemExit(2) from None
     from .nodelay import apply_nodelay
 
     apply_nodelay()
+    guard_component_route()
     os.environ.setdefault("BOKEH_RESOURCES", "server")  # scripts and styles from this server, no CDN
-    cmd = argv() if args is None else args
     from panel.command import main as panel_main
 
     sys.argv = cmd
