@@ -1,10 +1,11 @@
 """How the explorer is served: the one argv (README, Dockerfile, tests) and its checked
 settings, the TCP_NODELAY hook, the Dockerfile's required items (no Docker engine runs
 here), and, against the real server: the page and /liveness, no file served beyond the
-app's own assets, and serving with HOME and the numba cache unwritable."""
+app's own assets, and serving with nothing writable but /tmp (as in a read-only container)."""
 
 import http.client
 import importlib.util
+import json
 import os
 import re
 import shlex
@@ -146,6 +147,19 @@ def test_nodelay_hook_is_idempotent_and_wraps_bokehs_handler():
     assert issubclass(PanelWSHandler, WSHandler)  # Panel's handler calls Bokeh's open
 
 
+def dockerfile_env(text):
+    """Every ENV of the Dockerfile, as a dict."""
+    env = {}
+    for m in re.finditer(r"^ENV (.+)$", text.replace("\\\n", " "), re.M):
+        for tok in shlex.split(m.group(1)):
+            key, _, value = tok.partition("=")
+            env[key] = value
+    return env
+
+
+RUN_READ_ONLY = "docker run --read-only --tmpfs /tmp -p 5006:5006 -e RPAM_ALLOW_ORIGIN=localhost:5006 rpam"
+
+
 def test_dockerfile_has_what_the_issue_requires():
     text = (ROOT / "Dockerfile").read_text()
     lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
@@ -162,7 +176,17 @@ def test_dockerfile_has_what_the_issue_requires():
         for src in shlex.split(m.group(1)):
             assert (ROOT / src).exists(), src
     ignore = (ROOT / ".dockerignore").read_text().split()
-    assert ".git" in ignore and "test-artifacts" in ignore
+    assert ".git" in ignore and "test-artifacts" in ignore and "**/__pycache__" in ignore
+    # read-only root filesystem: the command is documented, and every place written at run
+    # time (HOME, the XDG dirs, matplotlib's and numba's caches) is under /tmp
+    assert f"#   {RUN_READ_ONLY}" in text
+    env = dockerfile_env(text)
+    assert env["RPAM_NUM_PROCS"] == "1" and env["PYTHONDONTWRITEBYTECODE"] == "1"
+    assert "*" not in env["RPAM_ALLOW_ORIGIN"]
+    for key in ("HOME", "XDG_CACHE_HOME", "XDG_CONFIG_HOME", "MPLCONFIGDIR", "NUMBA_CACHE_DIR"):
+        assert env[key] == "/tmp" or env[key].startswith("/tmp/"), key
+    # the run-time ENV comes after USER, so the build (pip, as root) keeps its own HOME
+    assert text.index("ENV HOME=/tmp") > text.index("USER rpam")
 
 
 # --- against the real server --------------------------------------------------------------
@@ -280,3 +304,52 @@ def test_serves_with_home_and_the_numba_cache_unwritable():
         assert_serves_page_and_liveness(s)
     finally:
         served.stop_server(s)
+
+
+# The explorer in a mount namespace whose root filesystem is read-only and whose /tmp is an
+# empty tmpfs, with the Dockerfile's run-time environment: `docker run --read-only --tmpfs
+# /tmp` without Docker. Needs root (mount namespaces); skipped elsewhere.
+READ_ONLY_ROOT = (
+    "mount --make-rprivate / && mount -o remount,bind,ro / && mount -t tmpfs -o size=256m tmpfs /tmp"
+    ' || exit 97; exec "$@"'
+)
+DRIVER = """
+import json, os, sys, importlib.util
+from pathlib import Path
+spec = importlib.util.spec_from_file_location("rpam_served_ro", sys.argv[1])
+served = importlib.util.module_from_spec(spec); spec.loader.exec_module(served)
+served.ARTIFACTS = Path("/tmp/rpam-test-artifacts")
+out = {"root_writable": os.access(sys.argv[3], os.W_OK)}
+s = served.start_server(env=json.loads(sys.argv[2]))
+try:
+    for name, path, timeout in (("liveness", "liveness", 10), ("page", "", 120), ("liveness_after", "liveness", 10)):
+        with served.urllib.request.urlopen(s.url + path, timeout=timeout) as r:
+            out[name] = [r.status, r.read().decode(errors="replace")]
+finally:
+    served.stop_server(s)
+out["log"] = s.log()
+out["tmp"] = sorted(os.listdir("/tmp"))
+print(json.dumps(out))
+"""
+
+
+@pytest.mark.server
+def test_serves_on_a_read_only_root_with_the_dockerfiles_environment():
+    if os.geteuid() != 0 or subprocess.run(["unshare", "--mount", "true"], capture_output=True).returncode:
+        pytest.skip("needs root and mount namespaces (unshare --mount)")
+    env = {k: v for k, v in dockerfile_env((ROOT / "Dockerfile").read_text()).items()
+           if not k.startswith("RPAM_") and k != "PYTHONUNBUFFERED"}  # start_server sets those
+    p = subprocess.run(
+        ["unshare", "--mount", "sh", "-c", READ_ONLY_ROOT, "sh",
+         sys.executable, "-c", DRIVER, str(SERVED_PY), json.dumps(env), str(ROOT)],
+        cwd=ROOT, capture_output=True, text=True, timeout=300,
+    )
+    if p.returncode == 97:
+        pytest.skip(f"cannot mount a read-only root here: {p.stderr.strip()}")
+    assert p.returncode == 0, p.stderr[-3000:]
+    out = json.loads(p.stdout.strip().splitlines()[-1])
+    assert out["root_writable"] is False
+    assert out["liveness"][0] == out["liveness_after"][0] == 200
+    assert out["page"][0] == 200 and "<title>rpam explorer</title>" in out["page"][1]
+    assert log_is_clean(out["log"]), out["log"]
+    assert "numba-cache" in out["tmp"], out["tmp"]  # the compile cache went where the Dockerfile says
