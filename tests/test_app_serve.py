@@ -295,6 +295,31 @@ def test_components_route_imports_no_module_named_by_a_client(server):
     assert "The Zen of Python" not in server.log()
 
 
+def websocket_handshake(port, origin):
+    """The status of the websocket upgrade of a fresh page's session, sent with ``Origin: origin``."""
+    status, _, page = raw_get(port, "/", timeout=120)
+    assert status == 200
+    token = re.search(rb'"token":"([^"]+)"', page).group(1).decode()
+    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=30)
+    try:
+        conn.request("GET", "/app/ws", headers={
+            "Upgrade": "websocket", "Connection": "Upgrade", "Sec-WebSocket-Version": "13",
+            "Sec-WebSocket-Key": "dGhlIHNhbXBsZSBub25jZQ==", "Sec-WebSocket-Protocol": f"bokeh, {token}",
+            "Origin": origin})
+        return conn.getresponse().status
+    finally:
+        conn.close()
+
+
+@pytest.mark.server
+def test_a_websocket_from_another_sites_page_is_refused(server):
+    # Host is 127.0.0.1:PORT, so both origins are cross-origin and meet the allowed list
+    assert websocket_handshake(server.port, "http://attacker.example") == 403
+    assert websocket_handshake(server.port, f"http://localhost:{server.port}") == 101  # in the default list
+    assert_serves_page_and_liveness(server)
+    assert "Refusing websocket connection from Origin 'http://attacker.example'" in server.log()
+
+
 @pytest.mark.server
 def test_serves_with_home_and_the_numba_cache_unwritable():
     s = served.start_server(env={"NUMBA_CACHE_DIR": "/proc/rpam-no-cache", "HOME": "/proc/rpam-nohome",
