@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import io
 import logging
-import math
+import os
+import weakref
 
 import panel as pn
 import param
@@ -42,6 +43,36 @@ FAMILY_LABELS = {"none": "none", "theta0": "θ_T⁰ [°]", "phi": "φ [°]", "h"
 # Controls whose messages are shown next to them.
 CONTROLS = ("models", "phi", "h", "theta0", "A", "omega", "t_end", "rotation", "method", "dt",
             "family", "values", "window", "url", "other")
+#: Test hook (issue 6, faults): ``RPAM_FAULT_INJECT=<stage>:<phi>[,<stage>:<phi>...]`` makes a
+#: session whose φ equals <phi> raise inside the solve (stage ``explore``) or after it, where
+#: Panel's own callback machinery gets the exception (stage ``publish``). Unset in every real
+#: deployment; a malformed value is ignored.
+FAULT_ENV = "RPAM_FAULT_INJECT"
+
+
+def _read_fault(text):
+    """{phi: stage} from the RPAM_FAULT_INJECT value."""
+    out = {}
+    for item in (text or "").split(","):
+        try:
+            stage, phi = item.split(":")
+            if stage.strip() in ("explore", "publish"):
+                out[float(phi)] = stage.strip()
+        except ValueError:
+            continue
+    return out
+
+
+_FAULT = _read_fault(os.environ.get(FAULT_ENV))
+
+
+class InjectedFault(RuntimeError):
+    """Raised by the RPAM_FAULT_INJECT test hook."""
+
+
+def _maybe_fault(stage, phi):
+    if _FAULT and _FAULT.get(phi) == stage:
+        raise InjectedFault(f"{FAULT_ENV}: fault injected at the {stage} stage for phi = {phi:g}")
 
 
 def _fmt(v):
@@ -88,6 +119,7 @@ class Explorer(pn.viewable.Viewer):
     def __init__(self, session_args=None, **params):
         super().__init__(**params)
         self._view = None  # the last good rpam.Exploration
+        self._tabs = None  # the layout, once built
         self._pending = None  # the scheduled text update, if any
         self._busy = False
         self.figures = Figures()
@@ -112,6 +144,10 @@ class Explorer(pn.viewable.Viewer):
         self.param.watch(self._on_cursor, ["cursor"])
         if _served():
             pn.state.on_session_destroyed(self._on_session_destroyed)
+            # an exception in any callback of this session: a message here, not a broken page
+            # (a per-session setting; a weak reference, so the session can still be freed)
+            ref = weakref.WeakMethod(self._on_callback_error)
+            pn.config.exception_handler = lambda exc: _call_or_log(ref, exc)
             pn.state.onload(self._update_url)  # the link in the address bar, once the page is up
 
     # --- state ------------------------------------------------------------------------------
@@ -149,6 +185,7 @@ class Explorer(pn.viewable.Viewer):
 
     @staticmethod
     def _explore(s, kwargs):
+        _maybe_fault("explore", s["phi"])
         return rpam.explore([m for m in MODEL_ORDER if m in s["models"]], **kwargs)
 
     @property
@@ -193,6 +230,7 @@ class Explorer(pn.viewable.Viewer):
             self._publish_held(view)
 
     def _publish_held(self, view):
+        _maybe_fault("publish", view.params["phi"])
         self._view = view
         self.figures.update(view, self.x_axis)
         self.figures.update_cursor(view, self._cursor_time(), self.x_axis)
@@ -453,15 +491,29 @@ class Explorer(pn.viewable.Viewer):
         self._lock.update(pts)
         self._lock_text.object = views.lock_text(pts)
 
+    def _on_callback_error(self, exc):
+        """Panel's exception handler for this session: log the traceback, tell this user,
+        keep the last good plots (other sessions never see it)."""
+        # Panel has logged the traceback of a failed widget callback (panel.reactive); other
+        # callbacks (timeouts, onload) reach here unlogged, so their traceback goes at debug
+        log.error("callback failed in a session, shown to its user: %s: %s", type(exc).__name__, exc)
+        log.debug("the failed callback", exc_info=(type(exc), exc, exc.__traceback__))
+        self._busy = False
+        self._show_messages({"other": f"Something went wrong with this change ({type(exc).__name__}: "
+                                      f"{exc}); the last good plots are kept. Change a setting to go on."})
+
     def _on_session_destroyed(self, session_context):
         self._release()
 
     def _release(self):
-        """Session closed: drop the results and the plotted data held for it."""
+        """Session closed: drop the results and the plotted data held for it, and the
+        entries Panel's link registry keeps for this session's widgets (see _drop_links)."""
         self._view = None
         self._calibration = None
         self._lock = None
         self.figures.release()
+        if self._tabs is not None:
+            _drop_links(self._tabs)
 
     # --- layout ---------------------------------------------------------------------------
     def _build_widgets(self):
@@ -595,6 +647,29 @@ def preset_caption(p):
     """One line under the preset buttons: the figure, what it shows, and where it is checked."""
     sec = p.get("section", "")
     return (f"**{p['title']}** — {p['caption']}. (Paper §{sec}; see `REPRODUCTION.md` §{sec}.)")
+
+
+def _call_or_log(ref, exc):
+    handler = ref()
+    if handler is None:  # the session is gone: only the log can hear it
+        log.error("callback failed after its session closed", exc_info=(type(exc), exc, exc.__traceback__))
+    else:
+        handler(exc)
+
+
+def _drop_links(root):
+    """Forget the JS links Panel registered for the widgets under ``root``.
+
+    ``panel.links.Callback.registry`` is a class-level WeakKeyDictionary keyed by widget;
+    EditableFloatSlider registers a jscallback on its own text box whose ``args`` hold the
+    slider, which (through its watchers) holds the box and this Explorer again: the value
+    keeps its weak key alive, so without this every closed session stayed in memory for
+    the life of the process (found by benchmarks/soak.py; tests/test_app_memory.py).
+    """
+    from panel.links import Callback
+
+    for obj in root.select():
+        Callback.registry.pop(obj, None)
 
 
 def _no_debounce(widget):
