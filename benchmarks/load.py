@@ -82,6 +82,28 @@ def pct(xs, q):
     return xs[min(len(xs) - 1, int(round(q * (len(xs) - 1))))]
 
 
+def server_errors(lines):
+    """The errors in server log lines: each traceback as one entry (its last line, the
+    exception, first), and every other ERROR line."""
+    out, block = [], None
+    for ln in lines:
+        if block is not None:
+            if ln.startswith((" ", "\t")) or not ln.strip():
+                block.append(ln)
+                continue
+            block.append(ln)  # the exception line ends the traceback
+            out.append(" | ".join([block[-1]] + [b.strip() for b in block[:-1]]))
+            block = None
+            continue
+        if "Traceback (most recent call last)" in ln:
+            block = [ln]
+        elif " ERROR" in ln or "Exception" in ln:
+            out.append(ln)
+    if block is not None:
+        out.append(" | ".join(b.strip() for b in block))
+    return out
+
+
 def start_explorer(num_procs, log_path):
     port = latency.free_port()
     env = dict(os.environ, RPAM_PORT=str(port), RPAM_NUM_PROCS=str(num_procs))
@@ -189,15 +211,14 @@ def main(argv=None):
                             xs, timed_out, errors, wall = await run_level(browser, url, n, args.seconds,
                                                                           args.think)
                             log_lines = log_path.read_text(errors="replace").splitlines()[lines_before:]
-                            server_errors = [ln for ln in log_lines
-                                             if "Traceback" in ln or " ERROR" in ln or "Exception" in ln]
-                            n_err = timed_out + len(errors) + len(server_errors)
+                            errs = server_errors(log_lines)
+                            n_err = timed_out + len(errors) + len(errs)
                             p50, p95 = (statistics.median(xs), pct(xs, 0.95)) if xs else (float("nan"),) * 2
                             print(f"{n:4d} {len(xs):8d} {p50:8.1f} {p95:8.1f} {p50 / f50:8.2f} "
                                   f"{p95 / f95:8.2f} {p95 / f50:8.2f} {n_err:7d} {rss_mb(proc.pid):7.0f} "
                                   f"{wall:7.1f}", flush=True)
-                            for e in (errors + server_errors)[:5]:
-                                print(f"     error: {e[:200]}")
+                            for e in (errors + errs)[:5]:
+                                print(f"     error: {e[:600]}")
                             if timed_out:
                                 print(f"     {timed_out} updates did not arrive within 15 s")
                     finally:

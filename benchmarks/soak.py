@@ -94,7 +94,7 @@ async def soak(url, pid, args, log_path):
         finally:
             await browser.close()
     log = log_path.read_text(errors="replace")
-    server_errors = [ln for ln in log.splitlines() if "Traceback" in ln or " ERROR" in ln]
+    server_errors = load.server_errors(log.splitlines())
     live = re.findall(r"live sessions: (\d+)", log)
     return rows, errors, server_errors, live
 
@@ -121,7 +121,7 @@ def main(argv=None):
           f"(target <= 5 MB per 100): {'met' if per100 <= 5 else 'MISSED'}")
     print(f"errors: {len(errors)} in the browser, {len(server_errors)} in the server log")
     for e in (errors + server_errors)[:5]:
-        print(f"  {e[:200]}")
+        print(f"  {e[:800]}")
     return 0
 
 

@@ -1,0 +1,104 @@
+"""Faults in the explorer without a server: the RPAM_FAULT_INJECT hook, a session's own
+exception handler, the hook that turns a browser leaving mid-update into one log line, and
+the release of a closed session's link-registry entries. The served versions are in
+tests/browser/test_reliability.py and tests/test_app_memory.py."""
+
+import asyncio
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+APP = Path(__file__).resolve().parents[1] / "app"
+sys.path.insert(0, str(APP))
+pytest.importorskip("panel")
+
+from rpam_explorer import closed, explorer  # noqa: E402
+from rpam_explorer.explorer import Explorer  # noqa: E402
+
+
+def test_fault_hook_reads_stages_and_ignores_junk():
+    assert explorer._read_fault("explore:13.5,publish:14.5") == {13.5: "explore", 14.5: "publish"}
+    assert explorer._read_fault(None) == {} and explorer._read_fault("") == {}
+    assert explorer._read_fault("boom:1, publish:x, explore") == {}
+
+
+def test_injected_fault_inside_the_solve_keeps_the_last_good_plot(monkeypatch):
+    ex = Explorer()
+    shown = np.array(ex.figures.src_theta["double-shearing"].data["ys"][0], dtype=float)
+    view = ex.view
+    monkeypatch.setattr(explorer, "_FAULT", {13.5: "explore"})
+    ex.phi = 13.5
+    assert ex.view is view  # the last good result is kept
+    msg = ex._messages["other"]
+    assert msg.visible and "InjectedFault" in msg.object and "last good plots are kept" in msg.object
+    assert np.array_equal(ex.figures.src_theta["double-shearing"].data["ys"][0], shown)
+    ex.phi = 20.0  # the next change solves again and clears the message
+    assert ex.view is not view and ex.view.params["phi"] == 20.0 and not msg.visible
+
+
+def test_injected_fault_after_the_solve_reaches_the_sessions_handler(monkeypatch):
+    ex = Explorer()
+    view = ex.view
+    monkeypatch.setattr(explorer, "_FAULT", {14.5: "publish"})
+    with pytest.raises(explorer.InjectedFault) as e:
+        ex.phi = 14.5  # unserved, nothing catches it: served, Panel hands it to the handler
+    assert ex.view is view
+    ex._on_callback_error(e.value)
+    msg = ex._messages["other"]
+    assert msg.visible and "Something went wrong with this change" in msg.object
+    assert "InjectedFault" in msg.object and not ex._busy
+
+
+def test_release_drops_the_link_registry_entries_of_the_session():
+    from panel.links import Callback
+
+    ex = Explorer()
+    ex.__panel__()
+    mine = [o for o in ex._tabs.select() if o in Callback.registry]
+    assert mine  # the editable sliders register jscallbacks (so this can fail)
+    ex._release()
+    assert not [o for o in ex._tabs.select() if o in Callback.registry]
+    assert ex.view is None
+
+
+class _Loop:
+    def __init__(self):
+        self.handler, self.default_calls = None, []
+
+    def get_exception_handler(self):
+        return self.handler
+
+    def set_exception_handler(self, h):
+        self.handler = h
+
+    def default_exception_handler(self, context):
+        self.default_calls.append(context)
+
+
+def test_closed_connection_errors_are_one_line_and_others_pass_through(caplog):
+    from tornado.websocket import WebSocketClosedError
+
+    loop = _Loop()
+    assert closed.quiet_closed_connections(loop)
+    first = loop.handler
+    assert closed.quiet_closed_connections(loop) and loop.handler is first  # idempotent
+    with caplog.at_level("INFO", logger="bokeh.server.rpam_closed"):
+        loop.handler(loop, {"message": "Task exception was never retrieved",
+                            "exception": WebSocketClosedError()})
+    assert loop.default_calls == []
+    assert any("browser left" in r.getMessage() for r in caplog.records)
+    other = {"message": "Task exception was never retrieved", "exception": ZeroDivisionError()}
+    loop.handler(loop, other)
+    assert loop.default_calls == [other]
+
+
+def test_closed_hook_needs_a_loop_and_installs_on_a_running_one():
+    assert closed.quiet_closed_connections() is False  # no running loop here
+
+    async def main():
+        ok = closed.quiet_closed_connections()
+        return ok, getattr(asyncio.get_running_loop().get_exception_handler(), closed._MARK, False)
+
+    assert asyncio.run(main()) == (True, True)
