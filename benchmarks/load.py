@@ -1,20 +1,22 @@
 """Load test of the served explorer: N concurrent headless-Chromium sessions moving sliders.
 
-    python benchmarks/load.py [--sessions 10 25 50] [--seconds 30] [--think 2.0] [--num-procs 1]
+    python benchmarks/load.py [--sessions 10 25 50] [--seconds 30] [--think 2.0] [--num-procs 1] [--pin]
 
 Starts the explorer the way the Dockerfile does (``python -m app.serve``, the one serve
 module, here with ``--num-procs`` as given), and, in the same run, the stock bare Bokeh
 page of benchmarks/latency.py as the floor (one session, back-to-back changes). Then, for
 each N, opens N sessions (one browser context each, in Debian's /usr/bin/chromium, at most
 five loading at a time), and once all are open has every session move the φ slider in a
-loop for ``--seconds``, waiting a random
-think time (uniform in [0.5, 1.5] x ``--think`` s, like a class of students) between
-changes. Each change is timed inside the page exactly as the latency benchmark times it:
-from setting the slider model's value to the new θ_T and i data of every model having
-arrived and repainted. Reports per N: changes measured, p50/p95 latency, the ratios to the
-floor's p50 and p95, errors (timed-out updates, page errors, failed or external requests,
-error lines in the server log) and the server's RSS. Target for N = 50: no errors and
-p95 <= 3x the floor. Traffic goes to 127.0.0.1 only; every loop is bounded in time.
+loop for ``--seconds``, waiting a random think time (uniform in [0.5, 1.5] x ``--think`` s,
+like a class of students) between changes. Each change is timed inside the page exactly as
+the latency benchmark times it: from setting the slider model's value to the new θ_T and i
+data of every model having arrived and repainted. Reports per N: changes measured, p50/p95
+latency, the ratios to the floor's p50 and p95, errors (timed-out updates, page errors,
+failed or external requests, error lines in the server log), the server's RSS and its CPU
+use over the level (100% = one core busy). The browsers run on the same machine as the
+server (a class's run on their own): the CPU column says which side is the limit, and
+``--pin`` puts the server on CPU 0 and the browsers on the others. Target for N = 50: no
+errors and p95 <= 3x the floor. Traffic goes to 127.0.0.1 only; every loop is bounded.
 """
 
 from __future__ import annotations
@@ -77,6 +79,24 @@ def rss_mb(pid):
     return total / 1024
 
 
+def cpu_s(pid):
+    """CPU time [s] used so far by a process and its children (the --num-procs workers)."""
+    pids = [pid]
+    try:
+        out = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout
+        pids += [int(p) for p in out.split()]
+    except OSError:
+        pass
+    total = 0
+    for p in pids:
+        try:
+            fields = Path(f"/proc/{p}/stat").read_text().rsplit(")", 1)[1].split()
+            total += int(fields[11]) + int(fields[12])  # utime, stime (after the command name)
+        except (OSError, IndexError, ValueError):
+            pass
+    return total / os.sysconf("SC_CLK_TCK")
+
+
 def pct(xs, q):
     xs = sorted(xs)
     return xs[min(len(xs) - 1, int(round(q * (len(xs) - 1))))]
@@ -104,12 +124,14 @@ def server_errors(lines):
     return out
 
 
-def start_explorer(num_procs, log_path):
+def start_explorer(num_procs, log_path, cpus=None):
+    """``python -m app.serve`` on a free port (on the CPUs ``cpus`` only, if given)."""
     port = latency.free_port()
     env = dict(os.environ, RPAM_PORT=str(port), RPAM_NUM_PROCS=str(num_procs))
     log = open(log_path, "w")
+    pin = (lambda: os.sched_setaffinity(0, cpus)) if cpus else None
     proc = subprocess.Popen([sys.executable, "-m", "app.serve"], cwd=ROOT, env=env,
-                            stdout=log, stderr=subprocess.STDOUT)
+                            stdout=log, stderr=subprocess.STDOUT, preexec_fn=pin)
     latency.wait_http(f"http://127.0.0.1:{port}/liveness", proc)
     return proc, f"http://127.0.0.1:{port}/"
 
@@ -170,7 +192,17 @@ def main(argv=None):
     ap.add_argument("--seconds", type=float, default=30.0, help="loop time per level (default 30)")
     ap.add_argument("--think", type=float, default=2.0, help="mean think time between changes [s]")
     ap.add_argument("--num-procs", type=int, default=1, help="server processes (panel --num-procs)")
+    ap.add_argument("--pin", action="store_true",
+                    help="server on CPU 0, the browsers on the other CPUs (the clients of a class "
+                         "run on their own machines; here they share this one)")
     args = ap.parse_args(argv)
+    server_cpus = None
+    if args.pin:
+        cpus = sorted(os.sched_getaffinity(0))
+        if len(cpus) < 2:
+            ap.error("--pin needs at least 2 CPUs")
+        server_cpus = {cpus[0]}
+        os.sched_setaffinity(0, set(cpus[1:]))  # this script and the browsers it launches
     from playwright.async_api import async_playwright
     from playwright.sync_api import sync_playwright
 
@@ -193,13 +225,15 @@ def main(argv=None):
         print(f"floor: bare Bokeh page, stock, one session: p50 {f50:.1f} ms, p95 {f95:.1f} ms")
 
         log_path = Path(tmp) / "server.log"
-        proc, url = start_explorer(args.num_procs, log_path)
+        proc, url = start_explorer(args.num_procs, log_path, server_cpus)
         try:
-            print(f"explorer: python -m app.serve, --num-procs {args.num_procs}; "
+            where = (f"server on CPU {sorted(server_cpus)}, browsers on {sorted(os.sched_getaffinity(0))}"
+                     if server_cpus else "server and browsers share every CPU")
+            print(f"explorer: python -m app.serve, --num-procs {args.num_procs}; {where}; "
                   f"idle RSS {rss_mb(proc.pid):.0f} MB; think time {args.think:g} s, "
                   f"{args.seconds:g} s per level")
             print(f"{'N':>4s} {'changes':>8s} {'p50 ms':>8s} {'p95 ms':>8s} {'p50/f50':>8s} "
-                  f"{'p95/f95':>8s} {'p95/f50':>8s} {'errors':>7s} {'RSS MB':>7s} {'open s':>7s}")
+                  f"{'p95/f95':>8s} {'p95/f50':>8s} {'errors':>7s} {'RSS MB':>7s} {'open s':>7s} {'srv CPU':>8s}")
 
             async def levels():
                 async with async_playwright() as pw:
@@ -208,15 +242,17 @@ def main(argv=None):
                     try:
                         for n in args.sessions:
                             lines_before = len(log_path.read_text(errors="replace").splitlines())
+                            c0, w0 = cpu_s(proc.pid), time.monotonic()
                             xs, timed_out, errors, wall = await run_level(browser, url, n, args.seconds,
                                                                           args.think)
+                            busy = (cpu_s(proc.pid) - c0) / (time.monotonic() - w0) * 100
                             log_lines = log_path.read_text(errors="replace").splitlines()[lines_before:]
                             errs = server_errors(log_lines)
                             n_err = timed_out + len(errors) + len(errs)
                             p50, p95 = (statistics.median(xs), pct(xs, 0.95)) if xs else (float("nan"),) * 2
                             print(f"{n:4d} {len(xs):8d} {p50:8.1f} {p95:8.1f} {p50 / f50:8.2f} "
                                   f"{p95 / f95:8.2f} {p95 / f50:8.2f} {n_err:7d} {rss_mb(proc.pid):7.0f} "
-                                  f"{wall:7.1f}", flush=True)
+                                  f"{wall:7.1f} {busy:7.0f}%", flush=True)
                             for e in (errors + errs)[:5]:
                                 print(f"     error: {e[:600]}")
                             if timed_out:
