@@ -492,8 +492,8 @@ class Explorer(pn.viewable.Viewer):
         self._lock_text.object = views.lock_text(pts)
 
     def _on_callback_error(self, exc):
-        """Panel's exception handler for this session: log the traceback, tell this user,
-        keep the last good plots (other sessions never see it)."""
+        """Panel's exception handler for this session: a log line, a message to this user,
+        the last good plots kept (other sessions never see it)."""
         # Panel has logged the traceback of a failed widget callback (panel.reactive); other
         # callbacks (timeouts, onload) reach here unlogged, so their traceback goes at debug
         log.error("callback failed in a session, shown to its user: %s: %s", type(exc).__name__, exc)
