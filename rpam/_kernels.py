@@ -125,7 +125,9 @@ def dopri5_kernel(flow, p0, p1, coef, theta0, t_out, rtol, atol, max_steps):
         while j < n_out:
             target = t_out[j]
             room = target - t
-            landing = h >= room
+            # land on the sample when the step would reach it, or when it is too small to
+            # move t at all (a span of a few ulps, e.g. t_end = 5e-324, found by the fuzz test)
+            landing = h >= room or t + h <= t
             hh = room if landing else h
             f2 = _rate(flow, p0, p1, c, t + hh * (1.0 / 5.0), y + hh * (f1 / 5.0))
             f3 = _rate(flow, p0, p1, c, t + hh * (3.0 / 10.0),

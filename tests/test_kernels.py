@@ -6,6 +6,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 import rpam
 
@@ -48,3 +49,14 @@ def test_euler_kernel_matches_a_plain_python_loop():
         out.append(th)
     r = rpam.solve("double-shearing", phi=35, method="euler", dt=dt)
     np.testing.assert_allclose(np.radians(np.asarray(r.theta_T)), out, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("t_end", [5e-324, 1e-320, 1e-300])
+def test_adaptive_kernel_lands_on_samples_a_few_ulps_apart(t_end):
+    # found by tests/test_fuzz.py: with t_end = 5e-324 the step size underflowed to 0 and the
+    # Dormand-Prince loop never advanced; now a step too small to move t lands on the sample
+    r = rpam.solve("double-shearing", phi=1.0, theta0=0.0, t_end=t_end)
+    assert np.isfinite(r.theta_T).all()
+    rate = rpam.solve("double-shearing", phi=1.0, theta0=0.0, t_end=1e-9).theta_T[-1] / 1e-9
+    # theta_T(t_end) = rate x t_end, to the few bits a subnormal t_end carries
+    assert 0.5 * rate * t_end >= r.theta_T[-1] >= 2.0 * rate * t_end  # rate < 0 here
