@@ -5,6 +5,7 @@ tests/browser/test_reliability.py and tests/test_app_memory.py."""
 
 import asyncio
 import sys
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -94,11 +95,20 @@ def test_closed_connection_errors_are_one_line_and_others_pass_through(caplog):
     assert loop.default_calls == [other]
 
 
+def _in_thread(fn):
+    """Run fn in a fresh thread: the main thread may hold a running loop (pytest-playwright)."""
+    box = {}
+    t = threading.Thread(target=lambda: box.update(value=fn()))
+    t.start()
+    t.join(30)
+    return box["value"]
+
+
 def test_closed_hook_needs_a_loop_and_installs_on_a_running_one():
-    assert closed.quiet_closed_connections() is False  # no running loop here
+    assert _in_thread(closed.quiet_closed_connections) is False  # no running loop there
 
     async def main():
         ok = closed.quiet_closed_connections()
         return ok, getattr(asyncio.get_running_loop().get_exception_handler(), closed._MARK, False)
 
-    assert asyncio.run(main()) == (True, True)
+    assert _in_thread(lambda: asyncio.run(main())) == (True, True)

@@ -78,25 +78,54 @@ def _wait_reaped(srv, timeout=30.0):
     return _sessions(srv)
 
 
-def test_closed_sessions_release_their_explorer_and_figures(app_server):
-    from bokeh.client import pull_session
+class _Clients:
+    """n sessions opened, then closed, by Bokeh's client in a thread of its own (with its own
+    event loop: the main thread may be running pytest-playwright's)."""
 
+    def __init__(self, url, n):
+        self.opened, self.close_now, self.closed = (threading.Event() for _ in range(3))
+        self.error = None
+
+        def run():
+            asyncio.set_event_loop(asyncio.new_event_loop())
+            from bokeh.client import pull_session
+
+            clients = []
+            try:
+                clients = [pull_session(url=url) for _ in range(n)]
+            except Exception as exc:  # reported by the test
+                self.error = exc
+            self.opened.set()
+            self.close_now.wait(60)
+            for c in clients:
+                c.close()
+            self.closed.set()
+
+        threading.Thread(target=run, daemon=True).start()
+
+    def open(self):
+        assert self.opened.wait(60) and self.error is None, self.error
+
+    def close(self):
+        self.close_now.set()
+        assert self.closed.wait(60)
+
+
+def test_closed_sessions_release_their_explorer_and_figures(app_server):
     srv, url = app_server
     assert _wait_reaped(srv) == 0
     base_explorers, base_figures = _alive(Explorer), _alive(Figures)
     n = 6
-    clients = [pull_session(url=url) for _ in range(n)]
+    clients = _Clients(url, n)
     try:
+        clients.open()
         assert _sessions(srv) == n
         # each open session holds its own Explorer (so the count below can fail)
         assert _alive(Explorer) - base_explorers == n
         assert _alive(Figures) - base_figures == n
     finally:
-        for c in clients:
-            c.close()
-    del clients
+        clients.close()
     assert _wait_reaped(srv) == 0, "closed sessions were not reaped"
     time.sleep(0.3)  # the session-destroyed callbacks run on the server's loop
     assert _alive(Explorer) == base_explorers
     assert _alive(Figures) == base_figures
-

@@ -334,10 +334,25 @@ def test_serves_with_home_and_the_numba_cache_unwritable():
 # The explorer in a mount namespace whose root filesystem is read-only and whose /tmp is an
 # empty tmpfs, with the Dockerfile's run-time environment: `docker run --read-only --tmpfs
 # /tmp` without Docker. Needs root (mount namespaces); skipped elsewhere.
+# / read-only and an empty tmpfs on /tmp; what this run needs from the old /tmp (a clone or
+# a virtualenv there, as in a CI checkout under /tmp) is bound back read-only. $1: those names.
 READ_ONLY_ROOT = (
-    "mount --make-rprivate / && mount -o remount,bind,ro / && mount -t tmpfs -o size=256m tmpfs /tmp"
-    ' || exit 97; exec "$@"'
+    'keep="$1"; shift; '
+    "mount --make-rprivate / && mkdir -p /mnt && mount --bind /tmp /mnt"
+    " && mount -o remount,bind,ro / && mount -t tmpfs -o size=256m tmpfs /tmp || exit 97; "
+    'for k in $keep; do mkdir -p "/tmp/$k" && mount --bind "/mnt/$k" "/tmp/$k"'
+    ' && mount -o remount,bind,ro "/tmp/$k" || exit 97; done; exec "$@"'
 )
+
+
+def _under_tmp(*paths):
+    """The names directly under /tmp that hold any of ``paths`` (space-separated)."""
+    names = set()
+    for path in paths:
+        parts = Path(path).resolve().parts
+        if len(parts) > 2 and parts[1] == "tmp":
+            names.add(parts[2])
+    return " ".join(sorted(names))
 DRIVER = """
 import json, os, sys, importlib.util
 from pathlib import Path
@@ -366,6 +381,7 @@ def test_serves_on_a_read_only_root_with_the_dockerfiles_environment():
            if not k.startswith("RPAM_") and k != "PYTHONUNBUFFERED"}  # start_server sets those
     p = subprocess.run(
         ["unshare", "--mount", "sh", "-c", READ_ONLY_ROOT, "sh",
+         _under_tmp(sys.prefix, sys.executable, ROOT),
          sys.executable, "-c", DRIVER, str(SERVED_PY), json.dumps(env), str(ROOT)],
         cwd=ROOT, capture_output=True, text=True, timeout=300,
     )
