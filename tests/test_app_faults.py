@@ -112,3 +112,32 @@ def test_closed_hook_needs_a_loop_and_installs_on_a_running_one():
         return ok, getattr(asyncio.get_running_loop().get_exception_handler(), closed._MARK, False)
 
     assert _in_thread(lambda: asyncio.run(main())) == (True, True)
+
+
+def test_on_close_of_a_connection_whose_session_is_gone_drops_it_quietly(caplog):
+    from bokeh.server.views.ws import WSHandler
+
+    assert closed.tolerate_detached_sessions() and closed.tolerate_detached_sessions()  # idempotent
+    lost = []
+
+    class Conn:
+        _session = None
+
+        @property
+        def session(self):  # what Bokeh's own on_close reads, and asserts on
+            raise AssertionError("session read")
+
+    class App:
+        def client_lost(self, conn):
+            lost.append(conn)
+
+    handler = WSHandler.__new__(WSHandler)  # no socket needed for on_close's bookkeeping
+    handler.connection, handler.application, handler.close_code, handler.close_reason = Conn(), App(), 1001, None
+    with caplog.at_level("INFO", logger="bokeh.server.rpam_closed"):
+        WSHandler.on_close(handler)
+    assert lost == [handler.connection]
+    assert any("session was discarded" in r.getMessage() for r in caplog.records)
+    # with a session attached, Bokeh's own on_close runs (and reads it)
+    handler.connection._session = object()
+    with pytest.raises(AssertionError, match="session read"):
+        WSHandler.on_close(handler)

@@ -53,3 +53,32 @@ def quiet_closed_connections(loop=None):
     setattr(handler, _MARK, True)
     loop.set_exception_handler(handler)
     return True
+
+
+_MARK_CLOSE = "_rpam_tolerant_on_close"
+
+
+def tolerate_detached_sessions():
+    """Bokeh's ``WSHandler.on_close`` asserts that its connection still has a session; when a
+    browser leaves while its session is being discarded (seen with a tab closed during a
+    heavy update, tests/browser/test_reliability.py), the session is already detached and
+    the assertion logs an "Uncaught exception GET /ws" traceback. Then this hook does what
+    on_close would have done next (drop the connection) and logs one line. Idempotent."""
+    from bokeh.server.views.ws import WSHandler
+
+    original = WSHandler.on_close
+    if getattr(original, _MARK_CLOSE, False):
+        return True
+
+    def on_close(self):
+        conn = self.connection
+        if conn is not None and getattr(conn, "_session", None) is None:
+            log.info("websocket closed after its session was discarded (code=%s)", self.close_code)
+            self.application.client_lost(conn)
+            return None
+        return original(self)
+
+    on_close.__wrapped__ = original
+    setattr(on_close, _MARK_CLOSE, True)
+    WSHandler.on_close = on_close
+    return True

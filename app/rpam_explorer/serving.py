@@ -127,7 +127,10 @@ def main(args=None):
         raise SystemExit(2) from None
     from .nodelay import apply_nodelay
 
+    from .closed import tolerate_detached_sessions
+
     apply_nodelay()
+    tolerate_detached_sessions()
     guard_component_route()
     os.environ.setdefault("BOKEH_RESOURCES", "server")  # scripts and styles from this server, no CDN
     from panel.command import main as panel_main

@@ -215,13 +215,13 @@ def test_lock_map_markers_move_with_phi_and_h(page, server):
     page.wait_for_function("""() => { const m = Bokeh.documents[0].get_model_by_name('lockmap-points');
                                       return m && m.data.a.length === 2; }""", timeout=30000)
 
-    def points():
+    def points():  # [a, b] of each marker, sorted by a, flattened
         d = data(page, "lockmap-points")
-        return sorted(zip(d["a"], d["b"]))
+        return [x for ab in sorted(zip(d["a"], d["b"])) for x in ab]
 
     def expected(phi, h):
-        return sorted((p.a, p.b) for p in (rpam.where("double-shearing", phi=phi),
-                                           rpam.where("revised-double-shearing", phi=phi, h=h)))
+        return [x for ab in sorted((p.a, p.b) for p in (rpam.where("double-shearing", phi=phi),
+                rpam.where("revised-double-shearing", phi=phi, h=h))) for x in ab]
 
     assert points() == pytest.approx(expected(35.0, 2.0), rel=1e-12)
     for phi, h, cls, value in ((35.0, 1.5, "rpam-h", 1.5), (22.5, 1.5, "rpam-phi", 22.5)):
@@ -231,7 +231,7 @@ def test_lock_map_markers_move_with_phi_and_h(page, server):
         want = expected(phi, h)
         page.wait_for_function("""(a) => { const m = Bokeh.documents[0].get_model_by_name('lockmap-points');
                                            return [...m.data.a].some((x) => Math.abs(x - a) < 1e-9); }""",
-                               arg=[x for x, _ in want if x > 0][0], timeout=15000)
+                               arg=max(want[0::2]), timeout=15000)
         assert points() == pytest.approx(want, rel=1e-12)
     # h = 1.5 at phi = 22.5 and the double-shearing model at phi = 22.5 both lock (issue 5)
     text = texts(page.locator(".rpam-lock-text"))[0]
