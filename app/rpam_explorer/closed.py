@@ -6,6 +6,8 @@ awaits it, and asyncio logs "Task exception was never retrieved" with two traceb
 message (holoviz/panel#3341). Nothing is wrong: Bokeh drops the connection and reaps the
 session. This hook, installed once on the server's event loop, logs such a task as one
 line; every other unhandled exception still goes to the loop's default handler.
+:func:`tolerate_detached_sessions` does the same for a websocket that closes after its
+session was discarded (Bokeh's ``on_close`` asserts there).
 """
 
 from __future__ import annotations
