@@ -60,16 +60,21 @@ WATCH = [[f"{plot}-{m}", "data"] for plot in ("theta", "i")
     ["i-bounds", "data"]]
 
 
-def rss_mb(pid):
-    """Resident memory [MB] of a process and its children (the --num-procs workers)."""
-    total = 0
+def _family(pid):
+    """A process and its children (the --num-procs workers)."""
     pids = [pid]
     try:
         out = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout
         pids += [int(p) for p in out.split()]
     except OSError:
         pass
-    for p in pids:
+    return pids
+
+
+def rss_mb(pid):
+    """Resident memory [MB] of a process and its children."""
+    total = 0
+    for p in _family(pid):
         try:
             for line in Path(f"/proc/{p}/status").read_text().splitlines():
                 if line.startswith("VmRSS:"):
@@ -80,15 +85,9 @@ def rss_mb(pid):
 
 
 def cpu_s(pid):
-    """CPU time [s] used so far by a process and its children (the --num-procs workers)."""
-    pids = [pid]
-    try:
-        out = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout
-        pids += [int(p) for p in out.split()]
-    except OSError:
-        pass
+    """CPU time [s] used so far by a process and its children."""
     total = 0
-    for p in pids:
+    for p in _family(pid):
         try:
             fields = Path(f"/proc/{p}/stat").read_text().rsplit(")", 1)[1].split()
             total += int(fields[11]) + int(fields[12])  # utime, stime (after the command name)

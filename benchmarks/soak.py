@@ -37,14 +37,11 @@ load = _load("load")
 
 
 def reap_wait_s():
-    """How long the server keeps a closed session before it reaps it (from the serve argv)."""
+    """How long the server keeps a closed session before it reaps it (the serve settings)."""
     sys.path.insert(0, str(ROOT / "app"))
-    from rpam_explorer.serving import argv
+    from rpam_explorer.serving import CHECK_UNUSED_MS, UNUSED_LIFETIME_MS
 
-    cmd = argv(port=0)
-    check = int(cmd[cmd.index("--check-unused-sessions") + 1])
-    life = int(cmd[cmd.index("--unused-session-lifetime") + 1])
-    return (check + life) / 1000 + 2.0
+    return (CHECK_UNUSED_MS + UNUSED_LIFETIME_MS) / 1000 + 2.0
 
 
 async def one(browser, url, seed, errors):

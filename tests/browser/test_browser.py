@@ -116,7 +116,6 @@ def test_hostile_url_gives_a_message_and_the_page_works(page, server, query):
     for cls in ("rpam-phi", "rpam-theta0", "rpam-A", "rpam-t_end"):
         assert math.isfinite(widget_value(page, cls))
     # and the page still works: a change still solves
-    before = ys(page, "i-bounds")
     set_number(page, "rpam-phi", 20)
     page.wait_for_function("""() => {
         const m = Bokeh.documents[0].get_model_by_name('i-bounds');

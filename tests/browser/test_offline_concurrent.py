@@ -1,14 +1,9 @@
 """Many sessions opening at once still take every resource from this server (no CDN)."""
 
 import pytest
+from pagekit import READY
 
 pytestmark = pytest.mark.browser
-
-READY = """() => {
-  if (!window.Bokeh || !Bokeh.documents.length) return false;
-  const m = Bokeh.documents[0].get_model_by_name('strain-E');
-  return !!m && m.data.x && m.data.x.length > 0;
-}"""
 
 
 def test_sessions_opened_together_make_no_external_request(browser, server):

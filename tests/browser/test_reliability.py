@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import rpam
-from conftest import served  # noqa: F401  (tests/browser/conftest.py, loaded by pytest)
+from conftest import served  # tests/browser/conftest.py's server helpers (served.py)
 from pagekit import data, open_page, set_number, texts, wait_changed, widget_value, ys
 
 pytestmark = pytest.mark.browser
