@@ -52,7 +52,7 @@ BARE_APP = textwrap.dedent("""
 # Bokeh server with TCP_NODELAY: the explorer's own hook, applied before bokeh serve starts.
 NODELAY_BOKEH = textwrap.dedent("""
     import sys
-    sys.path.insert(0, {app!r})
+    sys.path[:0] = [{app!r}, {root!r}]  # the explorer's package, and rpam next to it
     from rpam_explorer.nodelay import apply_nodelay
     apply_nodelay()
     from bokeh.command.bootstrap import main
@@ -122,7 +122,7 @@ def start_bare(tmp, nodelay):
              "--allow-websocket-origin", f"127.0.0.1:{port}"]
     if nodelay:
         launcher = Path(tmp) / "nodelay_bokeh.py"
-        launcher.write_text(NODELAY_BOKEH.format(app=str(ROOT / "app")))
+        launcher.write_text(NODELAY_BOKEH.format(app=str(ROOT / "app"), root=str(ROOT)))
         cmd = [sys.executable, str(launcher), *serve]
     else:
         cmd = [sys.executable, "-m", "bokeh", *serve]
