@@ -250,6 +250,9 @@ class ModelSpec:
     equations: str  # the general form
     rpam_equations: str  # the form under the designed field
     uses_h: bool = False
+    #: False where some valid parameters leave the model without a real solution over part
+    #: of a run (the Cosserat-type model for phi > 30 deg, eq 36): its results can be masked.
+    always_real: bool = True
 
     @property
     def integrated(self) -> bool:
@@ -280,7 +283,9 @@ MODELS: dict[str, ModelSpec] = {
             "(21)-(23)",
             "(23)",
         ),
-        ModelSpec("cosserat", cosserat, "explicit", "Cosserat-type", "(34b)", "(35), (36)"),
+        ModelSpec(
+            "cosserat", cosserat, "explicit", "Cosserat-type", "(34b)", "(35), (36)", always_real=False
+        ),
     )
 }
 

@@ -184,3 +184,13 @@ def test_model_registry():
     assert rpam.get_model("cosserat").rpam_equations == "(35), (36)"
     with pytest.raises(rpam.ParameterError, match="one of coaxial, double-shearing"):
         rpam.get_model("spencer")
+
+
+@pytest.mark.parametrize("name", sorted(rpam.MODELS))
+def test_registry_says_which_models_can_lack_a_real_solution(name):
+    # always_real: every valid setting solves everywhere; otherwise some valid setting does not
+    spec = rpam.MODELS[name]
+    h = {"h": 1.5} if spec.uses_h else {}
+    ok = [rpam.solve(name, phi=phi, **h).success for phi in (5, 30, 35, 60, 90)]
+    assert all(ok) == spec.always_real
+    assert spec.always_real == (name != "cosserat")
