@@ -20,6 +20,7 @@ from panel.io.state import set_curdoc
 
 import rpam
 
+from . import browser
 from . import query
 from . import views
 from .plots import MODEL_ORDER, Figures, family_text
@@ -122,6 +123,9 @@ class Explorer(pn.viewable.Viewer):
         self._tabs = None  # the layout, once built
         self._pending = None  # the scheduled text update, if any
         self._busy = False
+        self._deferred = None  # a solved view waiting for the websocket (see _publish)
+        self._deferring = False
+        self._closed = False  # the session has been destroyed
         self.figures = Figures()
         self._messages = {c: pn.pane.Alert("", alert_type="danger", visible=False, margin=(0, 10),
                                            css_classes=["rpam-message", f"rpam-msg-{c}"])
@@ -149,6 +153,7 @@ class Explorer(pn.viewable.Viewer):
             ref = weakref.WeakMethod(self._on_callback_error)
             pn.config.exception_handler = lambda exc: _call_or_log(ref, exc)
             pn.state.onload(self._update_url)  # the link in the address bar, once the page is up
+            browser.install(pn.state.curdoc)
 
     # --- state ------------------------------------------------------------------------------
     @staticmethod
@@ -226,8 +231,39 @@ class Explorer(pn.viewable.Viewer):
         return True
 
     def _publish(self, view):
-        with hold():  # every change of this solve goes to the browser as one message
-            self._publish_held(view)
+        """Every change of this solve goes to the browser as one message.
+
+        A slider change is handled while Bokeh is still writing its "OK" reply to the
+        browser's patch, so the websocket's write lock is often held when the solve ends.
+        Panel then queues our message and retries only after sleeping 10 ms
+        (``panel.io.document._dispatch_msgs``). When the lock is held we wait for it
+        instead and publish the moment it is free (the newest view, if several came)."""
+        lock = _busy_write_lock()
+        if lock is None:
+            with hold():  # every change of this solve goes to the browser as one message
+                self._publish_held(view)
+            return
+        self._deferred = view
+        if self._deferring:
+            return
+        self._deferring = True
+        doc = pn.state.curdoc
+
+        async def publish():
+            async with lock:
+                pass
+            self._deferring = False
+            view, self._deferred = self._deferred, None
+            if view is None or self._closed:
+                return
+            try:
+                with set_curdoc(doc), hold(doc):
+                    self._publish_held(view)
+            except Exception as exc:
+                log.exception("publish failed")
+                self._on_callback_error(exc)
+
+        doc.add_next_tick_callback(publish)
 
     def _publish_held(self, view):
         _maybe_fault("publish", view.params["phi"])
@@ -508,6 +544,8 @@ class Explorer(pn.viewable.Viewer):
     def _release(self):
         """Session closed: drop the results and the plotted data held for it, and the
         entries Panel's link registry keeps for this session's widgets (see _drop_links)."""
+        self._closed = True
+        self._deferred = None
         self._view = None
         self._calibration = None
         self._lock = None
@@ -636,6 +674,19 @@ class Explorer(pn.viewable.Viewer):
 #: Settings reset together when the solver blames a control (a link's values).
 _RESET = {"window": ("window_lo", "window_hi"), "rotation": ("rotation", "duration"),
           "dt": ("dt", "method"), "values": ("family_values", "family"), "other": ()}
+
+
+def _busy_write_lock():
+    """The write lock of this session's websocket when a message is being written on it
+    (the same private check Panel makes in ``panel.io.document.unlocked``)."""
+    doc = pn.state.curdoc
+    ctx = getattr(doc, "session_context", None)
+    session = getattr(ctx, "session", None)
+    for conn in getattr(session, "_subscribed_connections", ()):
+        lock = getattr(conn._socket, "write_lock", None)
+        if lock is not None and lock._block._value == 0:
+            return lock
+    return None
 
 
 def _served():
