@@ -241,3 +241,64 @@ def test_lock_map_view_places_the_models_with_rpam_where(ex):
     p1 = rpam.where("revised-double-shearing", phi=35.0, h=1.0, A=ex.A, omega=ex.omega)
     assert p1.a in ex._lock.src_points.data["a"]
     assert p1.state in ex._lock_text.object
+
+
+def _plotted_sources(fig):
+    return {id(s) for s in [fig.src_E, fig.src_D, fig.src_bounds, fig.src_none_theta, fig.src_none_i,
+                            *fig.src_theta.values(), *fig.src_i.values()]}
+
+
+def test_legends_do_not_reach_the_plotted_data(ex):
+    # Bokeh rebuilds a legend whenever a model its items reach changes: the items hold
+    # stand-in renderers over constant sources, never a source that an update replaces
+    from bokeh.models import ColumnDataSource
+
+    f = ex.figures
+    plotted = _plotted_sources(f)
+    for legend in (f.theta_legend, f.i_legend):
+        reached = {id(m) for item in legend.items for m in item.references()
+                   if isinstance(m, ColumnDataSource)}
+        assert reached and not reached & plotted
+    before = {id(item): [dict(r.data_source.data) for r in item.renderers]
+              for legend in (f.theta_legend, f.i_legend) for item in legend.items}
+    for phi in (34, 20, 33.5):  # new curves, strips coming and going
+        ex.phi = phi
+        after = {id(item): [dict(r.data_source.data) for r in item.renderers]
+                 for legend in (f.theta_legend, f.i_legend) for item in legend.items}
+        assert after == before
+    # every stand-in's click toggles the real renderer: each plotted renderer is paired once
+    for legend, reals in ((f.theta_legend, [*f.r_theta.values(), f.r_none_theta]),
+                          (f.i_legend, [*f.r_i.values(), f.r_none_i, f._rb])):
+        (cb,) = legend.js_event_callbacks["legend_item_click"]
+        assert [id(r) for r in cb.args["reals"]] == [id(r) for r in reals]
+        pairs = dict(zip(map(id, cb.args["stand_ins"]), cb.args["reals"]))
+        for item in legend.items:
+            real = pairs[id(item.renderers[0])]
+            assert type(real.glyph) is type(item.renderers[0].glyph)
+            for prop in ("line_dash", "line_width", "line_color", "fill_alpha"):  # same look
+                if prop in real.glyph.properties():
+                    mine, theirs = getattr(item.renderers[0].glyph, prop), getattr(real.glyph, prop)
+                    plain = lambda v: getattr(v, "value", getattr(v, "field", v))  # noqa: E731
+                    assert plain(mine) == plain(theirs)
+
+
+def test_the_layout_keeps_its_size_as_phi_crosses_30_degrees(ex):
+    # the note line and the "no real solution" key stay while the Cosserat-type model is
+    # shown, so a note coming or going does not re-lay out the page (only their text changes)
+    f = ex.figures
+    labels = lambda legend: [item.label["value"] for item in legend.items]  # noqa: E731
+    ex.phi = 35
+    assert "no real solution" in f.note_theta.text and f.src_none_theta.data["x0"]
+    at35 = labels(f.theta_legend), labels(f.i_legend)
+    ex.phi = 25
+    assert f.note_theta.text == f.note_i.text == "\u00a0" and not f.src_none_theta.data["x0"]
+    assert (labels(f.theta_legend), labels(f.i_legend)) == at35
+    assert "no real solution (shaded)" in at35[0] and "no real solution (shaded)" in at35[1]
+    ex.models = ["double-shearing", "coaxial"]  # no model that can lack a solution: no key
+    assert not any("no real solution" in x for x in labels(f.theta_legend) + labels(f.i_legend))
+
+
+def test_ranges_stay_in_the_browser(ex):
+    # auto-ranged in the browser and not sent back: no message per repaint, zoom kept there
+    for fig in (ex.figures.strain, ex.figures.theta, ex.figures.dev):
+        assert not fig.x_range.syncable and not fig.y_range.syncable

@@ -9,7 +9,7 @@ ranges are never rebuilt, so a user's zoom is kept until they press reset.
 from __future__ import annotations
 
 import numpy as np
-from bokeh.models import ColumnDataSource, HoverTool, Legend, LegendItem, Span, Title
+from bokeh.models import ColumnDataSource, CustomJS, HoverTool, Legend, LegendItem, Span, Title
 from bokeh.palettes import Blues256, Greens256, Oranges256, Purples256, linear_palette
 from bokeh.plotting import figure
 
@@ -33,6 +33,7 @@ def family_text(name, value):
     sym, unit = _UNITS[name]
     return f"{sym} = {value:g}{unit}"
 X_AXES = {"t": "t [s]", "theta_D": "θ_D [°]"}
+NO_NOTE = "\u00a0"  # the text of the plots' note line when there is no note
 
 
 def shades(model, n):
@@ -194,6 +195,43 @@ def cursor_data(view, t, x_axis):
     return strain, th, ii, s["theta_D"], x_now, s
 
 
+def legend_stand_in(fig, real, colour=None):
+    """A renderer of ``fig`` drawn only in a legend, standing in for ``real``.
+
+    Bokeh rebuilds a legend's items (their HTML and one canvas per item) on every change
+    of any model its items reach, the plotted data included, which made each update of a
+    plot redraw its whole legend. The stand-in has the same glyph over a source that never
+    changes (one empty row holding the legend colour), so the legend is rebuilt only when
+    its items change. Clicking the legend hides the stand-in; :func:`link_legend_clicks`
+    hides the real renderer with it.
+    """
+    glyph = real.glyph.clone()
+    if "xs" in glyph.properties():
+        data = {"xs": [[]], "ys": [[]], "color": [colour or "#000000"]}
+    else:  # vstrip: one strip of no width at no place (NaN), so that its icon is drawn
+        data = {k: [float("nan")] for k in real.data_source.data}
+    return fig.add_glyph(ColumnDataSource(data), glyph)
+
+
+#: Browser-side: a click on a legend item toggles the real renderer of the clicked stand-in.
+_TOGGLE_REAL = """
+for (const r of cb_obj.item.renderers) {
+  const k = stand_ins.indexOf(r);
+  if (k >= 0) reals[k].visible = !reals[k].visible;
+}
+"""
+
+
+def link_legend_clicks(legend, pairs):
+    """Clicking ``legend`` on a stand-in also toggles its real renderer (``pairs``: stand-in,
+    real). The callback hangs on the legend, not on the items, so that the items do not
+    reach the plotted data (see legend_stand_in)."""
+    stand_ins, reals = zip(*pairs)
+    legend.js_on_event("legend_item_click",
+                       CustomJS(args=dict(stand_ins=list(stand_ins), reals=list(reals)),
+                                code=_TOGGLE_REAL))
+
+
 class Figures:
     """The three figures of one session and their data sources (named, for the browser tests)."""
 
@@ -225,6 +263,7 @@ class Figures:
                             y_axis_label="θ_T [°]", **common)
         # --- i against t or theta_D ---
         self.dev = figure(title="Deviation i = θ_D − θ_T", x_axis_label=X_AXES["t"],
+                          css_classes=["rpam-plot-i"],
                           y_axis_label="i [°]", **common)
         self.src_bounds = ColumnDataSource(_empty_lines(), name="i-bounds")
         # where a model has no real solution: shaded strips, named in the legend
@@ -245,17 +284,21 @@ class Figures:
             if m == "free-rotating":
                 self.r_theta[m] = self.theta.patches("xs", "ys", source=self.src_theta[m],
                                                      fill_color="color", fill_alpha=0.18,
-                                                     line_color="color", line_alpha=0.5)
+                                                     line_color="color", line_alpha=0.5,
+                                                     name=f"curve-theta-{m}")
                 self.r_i[m] = self.dev.patches("xs", "ys", source=self.src_i[m], fill_color="color",
-                                               fill_alpha=0.18, line_color="color", line_alpha=0.5)
+                                               fill_alpha=0.18, line_color="color", line_alpha=0.5,
+                                               name=f"curve-i-{m}")
             else:
                 dash = "dotted" if m == "coaxial" else "solid"
                 self.r_theta[m] = self.theta.multi_line("xs", "ys", source=self.src_theta[m],
                                                         line_color="color", line_width=2,
-                                                        line_dash=dash)
+                                                        line_dash=dash, name=f"curve-theta-{m}")
                 self.r_i[m] = self.dev.multi_line("xs", "ys", source=self.src_i[m],
-                                                  line_color="color", line_width=2, line_dash=dash)
+                                                  line_color="color", line_width=2, line_dash=dash,
+                                                  name=f"curve-i-{m}")
         for fig in (self.strain, self.theta, self.dev):
+            fig.x_range.syncable = fig.y_range.syncable = False
             fig.toolbar.logo = None  # no link off this server (the explorer runs offline)
         for fig, rends in ((self.theta, self.r_theta), (self.dev, self.r_i)):
             fig.add_tools(HoverTool(renderers=list(rends.values()), tooltips=[("", "@label")]))
@@ -267,6 +310,18 @@ class Figures:
         self.theta.add_layout(self.theta_legend, "below")
         self.dev.add_layout(self.i_legend, "below")
         self._rb = rb
+        # legend stand-ins (see legend_stand_in): one per plotted renderer, made once
+        self.legend_theta = {m: legend_stand_in(self.theta, self.r_theta[m], COLOURS[m][0])
+                             for m in MODEL_ORDER}
+        self.legend_i = {m: legend_stand_in(self.dev, self.r_i[m], COLOURS[m][0]) for m in MODEL_ORDER}
+        self.legend_none_theta = legend_stand_in(self.theta, self.r_none_theta)
+        self.legend_none_i = legend_stand_in(self.dev, self.r_none_i)
+        self.legend_bounds = legend_stand_in(self.dev, rb, "#888888")
+        self.i_legend.items[0].renderers = [self.legend_bounds]
+        link_legend_clicks(self.theta_legend, [(self.legend_theta[m], self.r_theta[m]) for m in MODEL_ORDER]
+                           + [(self.legend_none_theta, self.r_none_theta)])
+        link_legend_clicks(self.i_legend, [(self.legend_i[m], self.r_i[m]) for m in MODEL_ORDER]
+                           + [(self.legend_none_i, self.r_none_i), (self.legend_bounds, rb)])
         # --- the time cursor ---
         self.src_theta_now = ColumnDataSource({"x": [], "y": [], "color": []}, name="theta-cursor")
         self.src_i_now = ColumnDataSource({"x": [], "y": [], "color": []}, name="i-cursor")
@@ -302,7 +357,10 @@ class Figures:
         _replace(self.src_bounds, bounds_data(view, x_axis))
         self._set(self.src_none_theta, "none-theta", None, lambda: no_solution_data(view))
         self._set(self.src_none_i, "none-i", None, lambda: no_solution_data(view, x_axis))
-        has_none = bool(self.src_none_theta.data["x0"])
+        # the key of the "no real solution" shading stays while a model that can have no
+        # solution is shown (not only while something is shaded), so that the legends keep
+        # their size as phi crosses 30 deg and the page is not re-laid out
+        has_none = any(not rpam.MODELS[m].always_real for m in view.curves)
         entries = []
         for m in MODEL_ORDER:
             if m in view.curves:
@@ -310,18 +368,25 @@ class Figures:
                 if len(view.curves[m]) > 1:
                     vals = [r.params[view.family] for r in view.curves[m]]
                     label += f" ({SYMBOLS[view.family]} {min(vals):g}…{max(vals):g}, dark→light)"
-                entries.append((m, label))
+                entries.append((m, label, shades(m, len(view.curves[m]))[0]))
         signature = (tuple(entries), has_none)
         if self._signatures.get("legend") != signature:  # new legend items only when they change
             none = "no real solution (shaded)"
-            self.theta_legend.items = [LegendItem(label=lb, renderers=[self.r_theta[m]]) for m, lb in entries] \
-                + ([LegendItem(label=none, renderers=[self.r_none_theta])] if has_none else [])
-            self.i_legend.items = [LegendItem(label="±φ/2 (free-rotating bounds)", renderers=[self._rb])] \
-                + [LegendItem(label=lb, renderers=[self.r_i[m]]) for m, lb in entries] \
-                + ([LegendItem(label=none, renderers=[self.r_none_i])] if has_none else [])
+            for m, _, colour in entries:  # the icon shows the first curve's colour
+                for stand_in in (self.legend_theta[m], self.legend_i[m]):
+                    _assign_column(stand_in.data_source, "color", [colour])
+            self.theta_legend.items = [LegendItem(label=lb, renderers=[self.legend_theta[m]])
+                                       for m, lb, _ in entries] \
+                + ([LegendItem(label=none, renderers=[self.legend_none_theta])] if has_none else [])
+            self.i_legend.items = [LegendItem(label="±φ/2 (free-rotating bounds)",
+                                              renderers=[self.legend_bounds])] \
+                + [LegendItem(label=lb, renderers=[self.legend_i[m]]) for m, lb, _ in entries] \
+                + ([LegendItem(label=none, renderers=[self.legend_none_i])] if has_none else [])
             self._signatures["legend"] = signature
         _assign(self.dev.xaxis[0], "axis_label", X_AXES[x_axis])
-        note = "\n".join(_short_note(n) for n in view.notes)
+        # an empty note keeps its line (a no-break space), so that a note coming or going
+        # (phi crossing 30 deg with the Cosserat-type model shown) does not re-lay out the page
+        note = "\n".join(_short_note(n) for n in view.notes) or NO_NOTE
         _assign(self.note_theta, "text", note)
         _assign(self.note_i, "text", note)
 
@@ -385,6 +450,12 @@ def _replace(src, data):
             src.data.update(changed)
         return
     src.data = data
+
+
+def _assign_column(src, name, values):
+    """Set one column of a source only when it changes."""
+    if list(src.data[name]) != list(values):
+        src.data[name] = values
 
 
 def _assign(model, attr, value):

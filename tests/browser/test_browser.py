@@ -258,3 +258,74 @@ def test_preset_button_sets_up_the_figure(page, server, artifacts):
         walk(document.documentElement); return out; }""")
     assert [h for h in hrefs if not h.startswith(server.url)] == []
     page.screenshot(path=str(artifacts / "explorer-fig4b.png"), full_page=True)
+
+
+# Canvases in the page, shadow roots included: mark=true tags them, then the count of
+# untagged ones is how many were made since (a rebuilt legend makes one per item).
+NEW_CANVASES = """(mark) => {
+  let n = 0;
+  const walk = (root) => {
+    for (const el of root.querySelectorAll('*')) {
+      if (el.tagName === 'CANVAS') {
+        if (!el.__rpamSeen) n++;
+        if (mark) el.__rpamSeen = true;
+      }
+      if (el.shadowRoot) walk(el.shadowRoot);
+    }
+  };
+  walk(document);
+  return n;
+}"""
+
+
+# Count <style> texts rewritten with the text they already hold (set up after the page loads).
+COUNT_SAME_STYLE_WRITES = """() => {
+  const d = Object.getOwnPropertyDescriptor(Node.prototype, 'textContent');
+  window.__rpamSameStyle = 0;
+  window.__rpamStyleWrites = 0;
+  Object.defineProperty(Node.prototype, 'textContent', {
+    configurable: true, get: d.get,
+    set(v) {
+      if (this.nodeName === 'STYLE') {
+        window.__rpamStyleWrites++;
+        if (d.get.call(this) === v) window.__rpamSameStyle++;
+      }
+      d.set.call(this, v);
+    },
+  });
+}"""
+
+
+def test_updates_repaint_without_rebuilding_legends_or_styles(page, server):
+    # Two browser-side costs of each update, removed (benchmarks/latency.py measures the time):
+    # Bokeh rebuilt both legends (one new canvas per item) when any plotted source changed,
+    # and rewrote ~90 <style> texts per repaint with the text they already had.
+    from rpam_explorer.browser import MARK
+
+    open_page(page, server)
+    page.wait_for_timeout(500)
+    assert page.evaluate(f"() => Bokeh.require('core/dom').InlineStyleSheet.prototype._update.{MARK}")
+    assert page.evaluate(NEW_CANVASES, True) > 10  # plot layers and legend icons, all tagged
+    page.evaluate(COUNT_SAME_STYLE_WRITES)
+    for phi in (34, 29, 33):  # new curves; the Cosserat strips going and coming back
+        before = ys(page, "theta-double-shearing")
+        set_number(page, "rpam-phi", phi)
+        wait_changed(page, "theta-double-shearing", before)
+        page.wait_for_timeout(200)
+    assert page.evaluate(NEW_CANVASES, False) == 0
+    assert page.evaluate("() => window.__rpamSameStyle") == 0
+    assert page.evaluate("() => window.__rpamStyleWrites") > 0  # the counter does see writes
+
+
+def test_a_legend_click_hides_and_shows_the_curve(page, server):
+    open_page(page, server)
+    visible = "(name) => Bokeh.documents[0].get_model_by_name(name).visible"
+    for plot in ("theta", "i"):
+        item = page.locator(f".rpam-plot-{plot}").first.get_by_text("Double-shearing (Spencer)", exact=True).first
+        name = f"curve-{plot}-double-shearing"
+        assert page.evaluate(visible, name) is True
+        item.click()
+        page.wait_for_function(f"() => !({visible})('{name}')", timeout=5000)
+        assert page.evaluate(visible, f"curve-{plot}-revised-double-shearing") is True
+        item.click()
+        page.wait_for_function(f"() => ({visible})('{name}')", timeout=5000)
