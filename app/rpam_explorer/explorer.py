@@ -21,6 +21,7 @@ from panel.io.state import set_curdoc
 import rpam
 
 from . import browser
+from . import gcpolicy
 from . import query
 from . import views
 from .plots import MODEL_ORDER, Figures, family_text
@@ -153,6 +154,7 @@ class Explorer(pn.viewable.Viewer):
             ref = weakref.WeakMethod(self._on_callback_error)
             pn.config.exception_handler = lambda exc: _call_or_log(ref, exc)
             pn.state.onload(self._update_url)  # the link in the address bar, once the page is up
+            pn.state.onload(gcpolicy.session_started)
             browser.install(pn.state.curdoc)
 
     # --- state ------------------------------------------------------------------------------
@@ -547,6 +549,7 @@ class Explorer(pn.viewable.Viewer):
         self._closed = True
         self._deferred = None
         self._view = None
+        gcpolicy.session_closed()
         self._calibration = None
         self._lock = None
         self.figures.release()

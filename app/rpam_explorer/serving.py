@@ -118,8 +118,8 @@ def guard_component_route():
 
 
 def main(args=None):
-    """Check the settings, apply the TCP_NODELAY hook and the /components guard to this
-    process, then run ``panel serve`` in it. A bad setting: one line, exit status 2."""
+    """Check the settings, apply the TCP_NODELAY hook, the /components guard and the
+    garbage-collection policy (gcpolicy) to this process, then run ``panel serve`` in it. A bad setting: one line, exit status 2."""
     try:
         cmd = argv() if args is None else args
     except ConfigError as exc:
@@ -128,9 +128,11 @@ def main(args=None):
     from .nodelay import apply_nodelay
 
     from .closed import tolerate_detached_sessions
+    from .gcpolicy import enable as gc_policy
 
     apply_nodelay()
     tolerate_detached_sessions()
+    gc_policy()
     guard_component_route()
     os.environ.setdefault("BOKEH_RESOURCES", "server")  # scripts and styles from this server, no CDN
     from panel.command import main as panel_main

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 import urllib.request
 from urllib.parse import urlencode
 
@@ -168,6 +169,14 @@ def test_play_moves_the_cursor(page, server):
 def test_the_server_sets_tcp_nodelay_on_its_websockets(page, server):
     open_page(page, server)
     assert "websocket TCP_NODELAY=1" in server.log()
+
+
+def test_the_server_runs_the_gc_policy(page, server):
+    open_page(page, server)  # the serve entry point enables it; a session has started
+    deadline = time.monotonic() + 15
+    while "gc policy: objects frozen" not in server.log() and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert "gc policy: objects frozen once a session has started" in server.log()
 
 
 def test_a_users_zoom_is_kept_across_updates(page, server):

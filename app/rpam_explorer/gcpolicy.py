@@ -1,0 +1,74 @@
+"""Garbage collection of a server holding many sessions: full collections when sessions
+close, not in the middle of other sessions' updates. Enabled once per process by the one
+serve entry point (serving.main); the Explorer reports its session's start and end.
+
+Every session holds tens of thousands of objects tracked by Python's cyclic collector
+(Bokeh and Panel models, param watchers). With 50 sessions open, each automatic
+collection of the oldest generation walked millions of objects and stopped the server
+for about a second (0.3 s at 10 sessions, 1.1 s at 50: measured with gc.callbacks during
+benchmarks/load.py), so every session's update waiting behind it took that long.
+
+The policy: once a session has started, ``gc.freeze()`` moves every object then alive
+to the permanent generation, which automatic collections skip, so they only walk what
+was made since (tens of ms). What a closed session leaves behind is still collected:
+when a session closes, a full collection is scheduled a few seconds later (after Panel
+and Bokeh have let go of the session), which first unfreezes everything, collects, and
+freezes the survivors again. Reference counting frees everything that is not in a cycle
+at once, as always. Nothing here changes what the app computes or shows.
+"""
+
+from __future__ import annotations
+
+import gc
+import logging
+
+log = logging.getLogger("bokeh.server.rpam_gcpolicy")
+
+#: Seconds between a session closing and the full collection (Panel destroys a closed
+#: session's document and schedules its own collection 5 s after the close).
+COLLECT_DELAY_S = 10.0
+
+_state = {"enabled": False, "pending": None, "collections": 0, "said": False}
+
+
+def enable():
+    """Turn the policy on for this process (idempotent)."""
+    _state["enabled"] = True
+
+
+def enabled():
+    return _state["enabled"]
+
+
+def session_started():
+    """A session has been built and shown: freeze what is alive now."""
+    if _state["enabled"]:
+        gc.freeze()
+        if not _state["said"]:  # once, in the server's log (set up after enable() runs)
+            _state["said"] = True
+            log.info("gc policy: objects frozen once a session has started; full collections "
+                     "%g s after a session closes", COLLECT_DELAY_S)
+
+
+def session_closed(call_later=None):
+    """A session has closed: schedule one full collection (one for all sessions that close
+    before it runs). ``call_later(delay, fn)``: the server's loop (the default) or a test's."""
+    if not _state["enabled"] or _state["pending"] is not None:
+        return
+    if call_later is None:
+        from tornado.ioloop import IOLoop
+
+        call_later = IOLoop.current().call_later
+    _state["pending"] = call_later(COLLECT_DELAY_S, full_collection)
+
+
+def full_collection():
+    """Unfreeze, collect every generation, freeze the survivors. Returns what was collected."""
+    _state["pending"] = None
+    gc.unfreeze()
+    n = gc.collect()
+    _state["collections"] += 1
+    if _state["enabled"]:
+        gc.freeze()
+    log.info("gc policy: full collection after a session closed: %d objects collected", n)
+    return n
