@@ -57,7 +57,7 @@ def run(args):
         f"over {c.window[0]:g}-{c.window[1]:g} deg of rotation, theta_T0 = {c.theta0:g} deg, "
         f"A = {c.A:.6g} 1/s, omega = {c.omega:.6g} rad/s\n"
         f"# i at h: {c.i_at_h:.6f} deg; "
-        + (f"locked over the whole h range searched\n" if math.isnan(c.h_lock) else
+        + ("locked over the whole h range searched\n" if math.isnan(c.h_lock) else
            f"locked (over the window) for h >= {_fmt(c.h_lock)}, averaged i there {c.i_lock:.4g} deg\n")
     )
     return 0

@@ -1,7 +1,5 @@
 """The rpam command line: CSV output, acceptance commands, errors and exit codes."""
 
-import io
-import math
 import os
 import subprocess
 import sys

@@ -8,10 +8,8 @@ the counts of returned and refused cases. RPAM_FUZZ_EXAMPLES scales the number o
 """
 
 import io
-import math
 import os
 import random
-import sys
 from contextlib import redirect_stderr, redirect_stdout
 
 import numpy as np

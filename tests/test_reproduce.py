@@ -134,4 +134,4 @@ def test_every_preset_points_to_its_reproduction_section():
     for name, p in rpam.PRESETS.items():
         doc, anchor = p["reproduction"].split("#")
         assert doc == "REPRODUCTION.md" and f'<a id="{anchor}"></a>' in text
-        assert f"![" in text and f"docs/figures/{name}.png" in text
+        assert "![" in text and f"docs/figures/{name}.png" in text
