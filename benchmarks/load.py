@@ -8,7 +8,8 @@ page of benchmarks/latency.py as the floor (one session, back-to-back changes). 
 each N, opens N sessions (one browser context each, in Debian's /usr/bin/chromium, at most
 five loading at a time), and once all are open has every session move the φ slider in a
 loop for ``--seconds``, waiting a random think time (uniform in [0.5, 1.5] x ``--think`` s,
-like a class of students) between changes. Each change is timed inside the page exactly as
+like a class of students) before the first change and between changes (so the sessions do
+not all send their first change in the same millisecond). Each change is timed inside the page exactly as
 the latency benchmark times it: from setting the slider model's value to the new θ_T and i
 data of every model having arrived and repainted. Reports per N: changes measured, p50/p95
 latency, the ratios to the floor's p50 and p95, errors (timed-out updates, page errors,
@@ -17,6 +18,13 @@ use over the level (100% = one core busy). The browsers run on the same machine 
 server (a class's run on their own): the CPU column says which side is the limit, and
 ``--pin`` puts the server on CPU 0 and the browsers on the others. Target for N = 50: no
 errors and p95 <= 3x the floor. Traffic goes to 127.0.0.1 only; every loop is bounded.
+
+``--light``: of the N sessions, only ``--browsers`` (default 3) are Chromium pages, timed as
+above; the others are light clients (benchmarks/wsclient.py) that speak the Bokeh protocol
+over a websocket as the page does, move φ with the same think times and draw nothing, so
+the server carries N sessions' work while this machine's cores are not spent painting N
+pages (a class's browsers run on their own machines). Their own time (change sent to new
+data received) is reported too: the server's share of a change.
 """
 
 from __future__ import annotations
@@ -36,12 +44,16 @@ ROOT = Path(__file__).resolve().parents[1]
 _spec = importlib.util.spec_from_file_location("rpam_latency_bench", ROOT / "benchmarks" / "latency.py")
 latency = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(latency)
+_spec = importlib.util.spec_from_file_location("rpam_wsclient", ROOT / "benchmarks" / "wsclient.py")
+wsclient = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(wsclient)
 
 # One session's loop, inside the page: change and time it as latency.py does, then think.
 LOOP = """async ([sliderSel, watch, seconds, think, seed]) => {""" + latency.SETUP + """
   let x = seed;
   const rand = () => { x = (x * 1103515245 + 12345) % 2147483648; return x / 2147483648; };
   const out = [];
+  await new Promise((r) => setTimeout(r, think * 1000 * (0.5 + rand())));  // staggered start
   const stop = performance.now() + seconds * 1000;
   let k = 0;
   while (performance.now() < stop) {
@@ -158,12 +170,42 @@ async def one_session(browser, url, seconds, think, seed, errors, ready, go):
         await ctx.close()
 
 
-async def run_level(browser, url, n, seconds, think):
-    """Open n sessions (at most 5 loading at a time), then start every loop at once."""
+async def light_session(url, seconds, think, seed, errors, ready, go):
+    """A session without a browser (wsclient): open it, then the same loop as the pages."""
+    import random
+
+    rng = random.Random(seed)
+    s = wsclient.Session(url, timeout=15.0)
+    out = []
+    try:
+        try:
+            await s.open()
+        finally:
+            ready()
+        await go.wait()
+        await asyncio.sleep(think * (0.5 + rng.random()))  # staggered start, as the pages
+        stop, k = time.monotonic() + seconds, 0
+        while time.monotonic() < stop:
+            out.append(await s.change(20 + ((seed * 7 + k) % 60) * 0.5 + 0.25))
+            k += 1
+            await asyncio.sleep(think * (0.5 + rng.random()))
+    except Exception as exc:
+        errors.append(f"light session {seed}: {type(exc).__name__}: {exc}")
+    finally:
+        await s.close()
+    return out
+
+
+async def run_level(browser, url, n, seconds, think, browsers=None):
+    """Open n sessions (at most 5 loading at a time), then start every loop at once.
+    ``browsers``: how many of them are Chromium pages (all when None), the rest light
+    clients. Returns the pages' times, the light clients' times, timeouts, errors and the
+    time it took to open them all."""
     errors: list[str] = []
     go = asyncio.Event()
     loading = asyncio.Semaphore(5)
     left = [n]
+    pages = n if browsers is None else min(browsers, n)
 
     def ready():
         loading.release()
@@ -173,16 +215,19 @@ async def run_level(browser, url, n, seconds, think):
 
     async def session(k):
         await loading.acquire()
-        return await one_session(browser, url, seconds, think, 1 + k, errors, ready, go)
+        if k < pages:
+            return await one_session(browser, url, seconds, think, 1 + k, errors, ready, go)
+        return await light_session(url, seconds, think, 1 + k, errors, ready, go)
 
     t0 = time.monotonic()
     tasks = [asyncio.create_task(session(k)) for k in range(n)]
     await go.wait()
     t_open = time.monotonic() - t0
     lat = await asyncio.gather(*tasks)
-    flat = [x for xs in lat for x in xs]
-    timed_out = sum(1 for x in flat if x != x)
-    return [x for x in flat if x == x], timed_out, errors, t_open
+    flat = [x for xs in lat[:pages] for x in xs]
+    light = [x for xs in lat[pages:] for x in xs]
+    timed_out = sum(1 for x in flat + light if x != x)
+    return ([x for x in flat if x == x], [x for x in light if x == x], timed_out, errors, t_open)
 
 
 def main(argv=None):
@@ -194,7 +239,13 @@ def main(argv=None):
     ap.add_argument("--pin", action="store_true",
                     help="server on CPU 0, the browsers on the other CPUs (the clients of a class "
                          "run on their own machines; here they share this one)")
+    ap.add_argument("--light", action="store_true",
+                    help="all sessions but --browsers are light protocol clients (no painting)")
+    ap.add_argument("--browsers", type=int, default=3,
+                    help="with --light: Chromium sessions among the N (default 3), timed to repaint")
     args = ap.parse_args(argv)
+    if args.browsers < 1:
+        ap.error(f"--browsers = {args.browsers} is not allowed: at least 1")
     server_cpus = None
     if args.pin:
         cpus = sorted(os.sched_getaffinity(0))
@@ -231,8 +282,13 @@ def main(argv=None):
             print(f"explorer: python -m app.serve, --num-procs {args.num_procs}; {where}; "
                   f"idle RSS {rss_mb(proc.pid):.0f} MB; think time {args.think:g} s, "
                   f"{args.seconds:g} s per level")
+            if args.light:
+                print(f"{args.browsers} of the N sessions are Chromium pages (p50, p95: slider to "
+                      f"repaint); the others are light protocol clients (light p50/p95: slider to "
+                      f"data received)")
             print(f"{'N':>4s} {'changes':>8s} {'p50 ms':>8s} {'p95 ms':>8s} {'p50/f50':>8s} "
-                  f"{'p95/f95':>8s} {'p95/f50':>8s} {'errors':>7s} {'RSS MB':>7s} {'open s':>7s} {'srv CPU':>8s}")
+                  f"{'p95/f95':>8s} {'p95/f50':>8s} {'errors':>7s} {'RSS MB':>7s} {'open s':>7s} {'srv CPU':>8s}"
+                  + (f" {'light n':>8s} {'light p50':>9s} {'light p95':>9s}" if args.light else ""))
 
             async def levels():
                 async with async_playwright() as pw:
@@ -242,8 +298,9 @@ def main(argv=None):
                         for n in args.sessions:
                             lines_before = len(log_path.read_text(errors="replace").splitlines())
                             c0, w0 = cpu_s(proc.pid), time.monotonic()
-                            xs, timed_out, errors, wall = await run_level(browser, url, n, args.seconds,
-                                                                          args.think)
+                            xs, light, timed_out, errors, wall = await run_level(
+                                browser, url, n, args.seconds, args.think,
+                                args.browsers if args.light else None)
                             busy = (cpu_s(proc.pid) - c0) / (time.monotonic() - w0) * 100
                             log_lines = log_path.read_text(errors="replace").splitlines()[lines_before:]
                             errs = server_errors(log_lines)
@@ -251,7 +308,9 @@ def main(argv=None):
                             p50, p95 = (statistics.median(xs), pct(xs, 0.95)) if xs else (float("nan"),) * 2
                             print(f"{n:4d} {len(xs):8d} {p50:8.1f} {p95:8.1f} {p50 / f50:8.2f} "
                                   f"{p95 / f95:8.2f} {p95 / f50:8.2f} {n_err:7d} {rss_mb(proc.pid):7.0f} "
-                                  f"{wall:7.1f} {busy:7.0f}%", flush=True)
+                                  f"{wall:7.1f} {busy:7.0f}%"
+                                  + (f" {len(light):8d} {statistics.median(light):9.1f} "
+                                     f"{pct(light, 0.95):9.1f}" if light else ""), flush=True)
                             for e in (errors + errs)[:5]:
                                 print(f"     error: {e[:600]}")
                             if timed_out:

@@ -38,7 +38,7 @@ load = _load("load")
 
 def reap_wait_s():
     """How long the server keeps a closed session before it reaps it (the serve settings)."""
-    sys.path.insert(0, str(ROOT / "app"))
+    sys.path[:0] = [str(ROOT / "app"), str(ROOT)]  # the explorer's package, and rpam next to it
     from rpam_explorer.serving import CHECK_UNUSED_MS, UNUSED_LIFETIME_MS
 
     return (CHECK_UNUSED_MS + UNUSED_LIFETIME_MS) / 1000 + 2.0
