@@ -3,17 +3,17 @@ close, not in the middle of other sessions' updates. Enabled once per process by
 serve entry point (serving.main); the Explorer reports its session's start and end.
 
 Every session holds tens of thousands of objects tracked by Python's cyclic collector
-(Bokeh and Panel models, param watchers). With 50 sessions open, each automatic
-collection of the oldest generation walked millions of objects and stopped the server
-for about a second (0.3 s at 10 sessions, 1.1 s at 50: measured with gc.callbacks during
-benchmarks/load.py), so every session's update waiting behind it took that long.
+(Bokeh and Panel models, param watchers). Each automatic collection of the oldest
+generation walks all of them: measured with gc.callbacks while benchmarks/load.py opened
+50 sessions, its pause grew with the sessions open, to 1.1 s with 50, and every session's
+update waiting behind it took that long.
 
 The policy: once a session has started, ``gc.freeze()`` moves every object then alive
 to the permanent generation, which automatic collections skip, so they only walk what
 was made since (tens of ms). What a closed session leaves behind is still collected:
-when a session closes, a full collection is scheduled a few seconds later (after Panel
-and Bokeh have let go of the session), which first unfreezes everything, collects, and
-freezes the survivors again. Reference counting frees everything that is not in a cycle
+when a session closes, a full collection is scheduled ``COLLECT_DELAY_S`` later (after
+Panel and Bokeh have let go of the session), which first unfreezes everything, collects,
+and freezes the survivors again. Reference counting frees everything that is not in a cycle
 at once, as always. Nothing here changes what the app computes or shows.
 """
 
@@ -28,16 +28,12 @@ log = logging.getLogger("bokeh.server.rpam_gcpolicy")
 #: session's document and schedules its own collection 5 s after the close).
 COLLECT_DELAY_S = 10.0
 
-_state = {"enabled": False, "pending": None, "collections": 0, "said": False}
+_state = {"enabled": False, "pending": None, "said": False}
 
 
 def enable():
     """Turn the policy on for this process (idempotent)."""
     _state["enabled"] = True
-
-
-def enabled():
-    return _state["enabled"]
 
 
 def session_started():
@@ -67,7 +63,6 @@ def full_collection():
     _state["pending"] = None
     gc.unfreeze()
     n = gc.collect()
-    _state["collections"] += 1
     if _state["enabled"]:
         gc.freeze()
     log.info("gc policy: full collection after a session closed: %d objects collected", n)
