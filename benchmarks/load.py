@@ -1,6 +1,7 @@
 """Load test of the served explorer: N concurrent headless-Chromium sessions moving sliders.
 
     python benchmarks/load.py [--sessions 10 25 50] [--seconds 30] [--think 2.0] [--num-procs 1] [--pin]
+                               [--light [--browsers 3]]
 
 Starts the explorer the way the Dockerfile does (``python -m app.serve``, the one serve
 module, here with ``--num-procs`` as given), and, in the same run, the stock bare Bokeh
