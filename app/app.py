@@ -6,13 +6,11 @@ nothing mutable lives at module level.
 
 import panel as pn
 
-from rpam_explorer import Explorer, apply_nodelay
-from rpam_explorer.closed import quiet_closed_connections, tolerate_detached_sessions
+from rpam_explorer import Explorer
 from rpam_explorer.offline import pin_local_resources
+from rpam_explorer.serving import process_hooks
 
-apply_nodelay()  # once per process (idempotent): TCP_NODELAY on the websockets, see nodelay.py
-quiet_closed_connections()  # a browser leaving mid-update: one log line, see closed.py
-tolerate_detached_sessions()  # ... also when its session is already gone, see closed.py
+process_hooks()  # once per process (idempotent): TCP_NODELAY, closed-socket logging, see serving.py
 pin_local_resources()  # stylesheets from this server even when sessions open at once, see offline.py
 pn.extension(notifications=False, design="native")
 pn.config.throttled = False

@@ -302,3 +302,13 @@ def test_ranges_stay_in_the_browser(ex):
     # auto-ranged in the browser and not sent back: no message per repaint, zoom kept there
     for fig in (ex.figures.strain, ex.figures.theta, ex.figures.dev):
         assert not fig.x_range.syncable and not fig.y_range.syncable
+
+
+def test_legend_icons_show_each_models_first_curve_colour(ex):
+    f = ex.figures
+    for family in ("none", "phi"):  # one base colour; then a family's darkest shade
+        ex.family = family
+        for m in ex.view.curves:
+            first = f.src_theta[m].data["color"][0]
+            assert list(f.legend_theta[m].data_source.data["color"]) == [first]
+            assert list(f.legend_i[m].data_source.data["color"]) == [first]

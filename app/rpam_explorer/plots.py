@@ -374,7 +374,7 @@ class Figures:
             none = "no real solution (shaded)"
             for m, _, colour in entries:  # the icon shows the first curve's colour
                 for stand_in in (self.legend_theta[m], self.legend_i[m]):
-                    _assign_column(stand_in.data_source, "color", [colour])
+                    _replace(stand_in.data_source, dict(stand_in.data_source.data, color=[colour]))
             self.theta_legend.items = [LegendItem(label=lb, renderers=[self.legend_theta[m]])
                                        for m, lb, _ in entries] \
                 + ([LegendItem(label=none, renderers=[self.legend_none_theta])] if has_none else [])
@@ -450,12 +450,6 @@ def _replace(src, data):
             src.data.update(changed)
         return
     src.data = data
-
-
-def _assign_column(src, name, values):
-    """Set one column of a source only when it changes."""
-    if list(src.data[name]) != list(values):
-        src.data[name] = values
 
 
 def _assign(model, attr, value):

@@ -117,23 +117,35 @@ def guard_component_route():
     ComponentResourceHandler.parse_url_path = parse_url_path
 
 
+def process_hooks():
+    """This process's fixes to Bokeh and Panel, each idempotent: TCP_NODELAY on the
+    websockets (nodelay.py), one log line for a browser that leaves mid-update
+    (closed.py; the loop handler only once a loop runs, i.e. from app.py) and the
+    /components guard. Applied by :func:`main` and again by app.py, so that
+    ``panel serve app/app.py`` gets them too."""
+    from .closed import quiet_closed_connections, tolerate_detached_sessions
+    from .nodelay import apply_nodelay
+
+    apply_nodelay()
+    quiet_closed_connections()
+    tolerate_detached_sessions()
+    guard_component_route()
+
+
 def main(args=None):
-    """Check the settings, apply the TCP_NODELAY hook, the /components guard and the
-    garbage-collection policy (gcpolicy) to this process, then run ``panel serve`` in it. A bad setting: one line, exit status 2."""
+    """Check the settings, apply :func:`process_hooks` and the garbage-collection policy
+    (gcpolicy.py: a choice for the served process, not for tests that serve app.py in their
+    own process) to this process, then run ``panel serve`` in it. A bad setting: one line,
+    exit status 2."""
     try:
         cmd = argv() if args is None else args
     except ConfigError as exc:
         print(f"python -m app.serve: {exc}", file=sys.stderr)
         raise SystemExit(2) from None
-    from .nodelay import apply_nodelay
-
-    from .closed import tolerate_detached_sessions
     from .gcpolicy import enable as gc_policy
 
-    apply_nodelay()
-    tolerate_detached_sessions()
+    process_hooks()
     gc_policy()
-    guard_component_route()
     os.environ.setdefault("BOKEH_RESOURCES", "server")  # scripts and styles from this server, no CDN
     from panel.command import main as panel_main
 
