@@ -6,6 +6,8 @@ Degrees at this boundary, radians inside.
 from __future__ import annotations
 
 import math
+import threading
+from collections import OrderedDict
 
 import numpy as np
 
@@ -112,6 +114,45 @@ def solve(
         flow=flow,
         gamma_dot=gamma_dot,
     )[0]
+
+
+#: Flow samples kept by :func:`_flow_samples` (views with different A, omega or times).
+FLOW_SAMPLES_KEPT = 8
+#: Longest time grid whose flow samples are kept [points].
+FLOW_SAMPLES_MAX_POINTS = 20_001
+_samples: OrderedDict = OrderedDict()
+_samples_lock = threading.Lock()
+
+
+def _flow_samples(fl, t):
+    """The flow's part of a Result at times ``t`` (read-only arrays): theta_D and theta_E
+    [deg], E_alpha, E_beta, D_alpha, D_beta (eq 6), and the rates D11, D22, D12, W12 [1/s].
+
+    They depend on the flow and the times only, not on the model or its phi, h, theta0, so
+    the arrays computed once are shared: by every model of one view, and by the next views
+    while only a model parameter changes (the explorer's sliders). The last
+    FLOW_SAMPLES_KEPT are kept, keyed by the flow's exact parameters (bytes, so -0.0 is not
+    0.0) and the exact times; grids longer than FLOW_SAMPLES_MAX_POINTS are not kept."""
+    key = (type(fl).__name__, np.asarray(fl.params(), dtype=float).tobytes(), t.tobytes())
+    keep = t.size <= FLOW_SAMPLES_MAX_POINTS
+    if keep:
+        with _samples_lock:
+            hit = _samples.get(key)
+            if hit is not None:
+                _samples.move_to_end(key)
+                return hit
+    Ea, Eb, Da, Db = fl.deviators(t)
+    out = (np.degrees(fl.theta_D(t)), np.degrees(fl.theta_E(t)), Ea, Eb, Da, Db,
+           *(np.array(r, dtype=float) for r in fl.rates(t)))
+    for arr in out:
+        arr.setflags(write=False)
+    out = (*out[:6], out[6:])
+    if keep:
+        with _samples_lock:
+            _samples[key] = out
+            while len(_samples) > FLOW_SAMPLES_KEPT:
+                _samples.popitem(last=False)
+    return out
 
 
 def solve_batch(
@@ -249,12 +290,10 @@ def solve_batch(
         stats = Stats("explicit", None, None, None, None, 0, 0, "closed form, no integration")
         method = "explicit"
 
-    theta_D = np.degrees(fl.theta_D(t))
-    theta_E = np.degrees(fl.theta_E(t))
-    Ea, Eb, Da, Db = fl.deviators(t)
-    rates = fl.rates(t)
-    for arr in (t, theta_D, theta_E, Ea, Eb, Da, Db):  # shared, read-only, by every set
-        arr.setflags(write=False)
+    t.setflags(write=False)  # shared, read-only, by every set (as are the flow's samples)
+    theta_D, theta_E, Ea, Eb, Da, Db, rates = _flow_samples(fl, t)
+
+    from . import __version__
 
     results = []
     for k in range(n_sets):
@@ -288,8 +327,6 @@ def solve_batch(
         eqs = f"{spec.equations} -> {spec.rpam_equations}" if flow == "rpam" else spec.equations
         if spec.integrated:
             eqs += "; integrator: " + ("Euler (32)" if method == "euler" else "Dormand-Prince 5(4)")
-        from . import __version__
-
         results.append(
             Result(
                 model=spec.name, flow=flow, method=method, params=p, t=t, theta_D=theta_D,

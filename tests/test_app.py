@@ -145,6 +145,79 @@ def test_readout_is_window_mean_i(ex):
     assert f"{mean:.4f}°" in ex._readout.object
 
 
+def _text_of(html_text):
+    """The text of an HTML fragment, one entry per paragraph or list item."""
+    from html.parser import HTMLParser
+
+    out = []
+
+    class P(HTMLParser):
+        def handle_starttag(self, tag, attrs):
+            if tag in ("p", "li"):
+                out.append("")
+
+        def handle_data(self, data):
+            out[-1] += data
+
+    P().feed(html_text)
+    return out
+
+
+def test_readout_lists_every_average_as_escaped_html(ex):
+    """The readout is HTML written by the app (not Markdown rendered on the server): one
+    item per curve; text with < > & in it arrives as text."""
+    ex.param.update(phi=40.0, window_lo=120.0, window_hi=300.0)
+    lines = _text_of(ex._readout.object)
+    assert lines[0] == "Averaged i over 120°–300° of rotation (rpam.window_mean_i)"
+    for m, rows in ex.view.mean_i.items():
+        for _, mean, msg in rows:
+            title = rpam.MODELS[m].title
+            if mean is not None:
+                assert f"{title}: ⟨i⟩ = {mean:.4f}°" in lines
+            elif m != "free-rotating":
+                assert f"{title}: no average — {msg}" in lines
+    from rpam_explorer.explorer import _paragraph
+
+    assert _text_of(_paragraph("|2 sin φ cos 2ωt| > 1 & <b>")) == ["|2 sin φ cos 2ωt| > 1 & <b>"]
+    status = _text_of(ex._status.object)
+    assert status == [f"Solved: t_end = 20 s, {len(MODEL_ORDER)} curve(s), total rotation of θ_D 360°."]
+    assert _text_of(ex._cursor_readout.object)[0].startswith("t = 0 s, θ_D = 45°")
+
+
+def test_a_change_sets_no_message_pane_that_stays_the_same(ex):
+    """Each change used to set all 15 message panes; now only those whose text changes."""
+    sets = []
+    for pane in ex._messages.values():
+        pane.param.watch(lambda *es: sets.extend(e.name for e in es), ["object", "visible"],
+                         onlychanged=False)
+    for phi in (20.0, 25.5, 31.0):
+        ex.phi = phi
+    assert sets == []
+    ex.A = 0.0  # out of range: its message appears, and goes when the value is good again
+    assert ex._messages["A"].visible and "A" in ex._messages["A"].object
+    ex.A = 0.1
+    assert not ex._messages["A"].visible and ex._messages["A"].object == ""
+    assert sorted(sets) == ["object", "object", "visible", "visible"]
+
+
+def test_slider_changes_skip_panels_busy_counter(ex):
+    """Panel counts every browser change in the process-wide pn.state.busy (for busy
+    indicators, which this app has none of); the model sliders' values are not counted."""
+    import panel as pn
+
+    flips = []
+    pn.state.param.watch(lambda e: flips.append(e.new), "busy")
+    try:
+        for name in ("phi", "h", "theta0"):
+            ex._w[name]._slider._process_events({"value": 31.0 if name == "phi" else 1.5})
+        assert ex.phi == 31.0 and ex.h == 1.5 and ex.theta0 == 1.5
+        assert flips == []
+        ex._w["family"]._process_events({"value": "phi"})  # any other widget is counted as before
+        assert flips == [True, False]
+    finally:
+        pn.state.param.unwatch(pn.state.param.watchers["busy"]["value"][-1])
+
+
 def test_time_cursor_moves_the_markers(ex):
     ex.cursor = 50
     t = ex.view.params["t_end"] * 50 / 200

@@ -8,6 +8,7 @@ No formula of the paper is here: every number shown comes from rpam.
 
 from __future__ import annotations
 
+import html
 import io
 import logging
 import os
@@ -81,6 +82,11 @@ def _fmt(v):
     return f"{v:.6g}"
 
 
+def _paragraph(text):
+    """Plain text as one HTML paragraph (escaped)."""
+    return f"<p>{html.escape(text)}</p>"
+
+
 class Explorer(pn.viewable.Viewer):
     """RPAM explorer for one session: settings in, three live plots out."""
 
@@ -134,9 +140,11 @@ class Explorer(pn.viewable.Viewer):
         self._notes = pn.pane.Alert("", alert_type="warning", visible=False, margin=(0, 10),
                                     css_classes=["rpam-notes"])
         self._caption = pn.pane.Markdown("", css_classes=["rpam-caption"], margin=(0, 10))
-        self._readout = pn.pane.Markdown("", css_classes=["rpam-readout"], margin=(0, 10))
-        self._cursor_readout = pn.pane.Markdown("", css_classes=["rpam-cursor"], margin=(0, 10))
-        self._status = pn.pane.Markdown("", css_classes=["rpam-status"], margin=(0, 10))
+        # the text that changes with every solve is HTML we write (escaped), not Markdown:
+        # rendering Markdown is ~1 ms of each change on the server
+        self._readout = pn.pane.HTML("", css_classes=["rpam-readout"], margin=(0, 10))
+        self._cursor_readout = pn.pane.HTML("", css_classes=["rpam-cursor"], margin=(0, 10))
+        self._status = pn.pane.HTML("", css_classes=["rpam-status"], margin=(0, 10))
         self._build_widgets()
         if session_args is None and _served():
             session_args = pn.state.session_args
@@ -389,28 +397,30 @@ class Explorer(pn.viewable.Viewer):
     def _show_messages(self, messages):
         for c, pane in self._messages.items():
             text = messages.get(c, "")
-            pane.object = text
-            pane.visible = bool(text)
+            if pane.object != text:  # most changes change no message: nothing to set
+                pane.param.update(object=text, visible=bool(text))
 
     def _update_readouts(self):
         v = self._view
         lo, hi = v.params["window"]
-        lines = [f"**Averaged i over {lo:g}°–{hi:g}° of rotation** (rpam.window_mean_i)", ""]
+        items = []
         for m, rows in v.mean_i.items():
             title = rpam.MODELS[m].title
             for value, mean, msg in rows:
                 who = title if value is None else f"{title}, {family_text(v.family, value)}"
                 if mean is not None:
-                    lines.append(f"- {who}: ⟨i⟩ = {mean:.4f}°")
+                    items.append(f"{who}: ⟨i⟩ = {mean:.4f}°")
                 elif m != "free-rotating":
-                    lines.append(f"- {who}: no average — {msg}")
+                    items.append(f"{who}: no average — {msg}")
         if not v.mean_i:
-            lines.append("- no model shown")
-        self._readout.object = "\n".join(lines)
+            items.append("no model shown")
+        self._readout.object = (
+            f"<p><strong>Averaged i over {lo:g}°–{hi:g}° of rotation</strong> (rpam.window_mean_i)</p>"
+            "<ul>" + "".join(f"<li>{html.escape(x)}</li>" for x in items) + "</ul>")
         notes = "\n\n".join(v.notes)
         self._notes.object = notes
         self._notes.visible = bool(notes)
-        self._status.object = (
+        self._status.object = _paragraph(
             f"Solved: t_end = {_fmt(v.params['t_end'])} s, "
             f"{sum(len(b) for b in v.curves.values())} curve(s), "
             f"total rotation of θ_D {float(rpam.rotation_of(v.flow)[-1]):.6g}°."
@@ -419,7 +429,7 @@ class Explorer(pn.viewable.Viewer):
 
     def _update_cursor_readout(self, t):
         s = rpam.state_at(self._view.flow, t)
-        self._cursor_readout.object = (
+        self._cursor_readout.object = _paragraph(
             f"t = {s['t']:.4g} s, θ_D = {s['theta_D']:.4g}°, θ_E = {s['theta_E']:.4g}°, "
             f"E = ({s['E_alpha']:.4g}, {s['E_beta']:.4g}), D = ({s['D_alpha']:.4g}, {s['D_beta']:.4g}) 1/s"
         )
@@ -727,12 +737,16 @@ def _drop_links(root):
 
 
 def _no_debounce(widget):
-    """Handle this widget's browser changes at once instead of after Panel's 50 ms debounce.
+    """Handle this widget's browser changes at once instead of after Panel's 50 ms debounce,
+    and without Panel's busy bookkeeping.
 
     Panel delays each browser-side change by ``Syncable._debounce`` (50 ms) to coalesce
     bursts; changes arriving while one is handled are merged anyway, and a solve here takes
-    ~10-30 ms, so the delay only adds latency (../shared/PERFORMANCE-NOTES.md). Private
-    attribute of Panel 1.x, set per instance; harmless if a later Panel drops it.
+    ~10-30 ms, so the delay only adds latency (../shared/PERFORMANCE-NOTES.md). Panel also
+    records every change in the process-wide ``pn.state.busy`` counter (for busy indicators,
+    which this app has none of; with 50 sessions it is ~1 ms of each change, measured under
+    benchmarks/load.py): ``_busy__ignore`` names the properties it skips. Private attributes
+    of Panel 1.x, set per instance; harmless if a later Panel drops them.
     """
     parts = [widget]
     for attr in ("_slider", "_value_edit"):
@@ -740,3 +754,4 @@ def _no_debounce(widget):
             parts.append(getattr(widget, attr))
     for w in parts:
         w._debounce = 0
+        w._busy__ignore = [*type(w)._busy__ignore, "value", "value_throttled"]

@@ -424,6 +424,8 @@ class Figures:
 
 
 def _same(a, b):
+    if a is b:  # e.g. the theta_D samples the solver shares between views
+        return True
     if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
         return np.shape(a) == np.shape(b) and np.array_equal(a, b, equal_nan=True)
     if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
