@@ -394,3 +394,56 @@ def test_serves_on_a_read_only_root_with_the_dockerfiles_environment():
     assert out["page"][0] == 200 and "<title>rpam explorer</title>" in out["page"][1]
     assert log_is_clean(out["log"]), out["log"]
     assert "numba-cache" in out["tmp"], out["tmp"]  # the compile cache went where the Dockerfile says
+
+
+def _wsclient():
+    spec = importlib.util.spec_from_file_location("rpam_wsclient", ROOT / "benchmarks" / "wsclient.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.mark.server
+def test_a_slider_change_reaches_the_page_as_one_message_with_its_text_box(server):
+    """A φ slider change sent over the Bokeh protocol, as the page sends it: the server's
+    reply carries the new plot data and the slider's text box value in one PATCH-DOC (not
+    one message each), and the readouts follow in one more."""
+    import asyncio
+
+    wsclient = _wsclient()
+
+    async def run():
+        s = wsclient.Session(server.url, timeout=30.0)
+        await s.open()
+        try:
+            await asyncio.sleep(0.5)
+            while True:  # what the page's opening sends is not this test's
+                try:
+                    await asyncio.wait_for(s._read(), 0.3)
+                except asyncio.TimeoutError:
+                    break
+            out = []
+            for phi in (21.25, 33.5, 40.75):
+                await s._send("PATCH-DOC", {"events": [
+                    {"kind": "ModelChanged", "model": {"id": s.slider}, "attr": "value", "new": phi}]})
+                patches = []
+                while True:
+                    try:
+                        header, content = await asyncio.wait_for(s._read(), 0.6)
+                    except asyncio.TimeoutError:
+                        break
+                    if header["msgtype"] == "PATCH-DOC":
+                        patches.append(json.loads(content)["events"])
+                out.append((phi, patches))
+            return out
+        finally:
+            await s.close()
+
+    for phi, patches in asyncio.run(run()):
+        assert len(patches) == 2, [[(e["kind"], e.get("attr")) for e in p] for p in patches]
+        first = patches[0]
+        assert any(e["kind"] == "ColumnDataChanged" for e in first)
+        assert {"kind": "ModelChanged", "attr": "value", "new": phi} in [
+            {k: e.get(k) for k in ("kind", "attr", "new")} for e in first], "the text box is not in it"
+        assert not any(e["kind"] == "ColumnDataChanged" for e in patches[1])
+        assert any(e.get("attr") == "search" for e in patches[1])  # the link, with the readouts

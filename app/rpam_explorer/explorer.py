@@ -253,11 +253,11 @@ class Explorer(pn.viewable.Viewer):
             with hold():  # every change of this solve goes to the browser as one message
                 self._publish_held(view)
             return
+        doc = pn.state.curdoc
         self._deferred = view
         if self._deferring:
             return
         self._deferring = True
-        doc = pn.state.curdoc
 
         async def publish():
             async with lock:
@@ -755,3 +755,47 @@ def _no_debounce(widget):
     for w in parts:
         w._debounce = 0
         w._busy__ignore = [*type(w)._busy__ignore, "value", "value_throttled"]
+        _one_message(w)
+
+
+def _one_message(widget):
+    """Everything one browser change of ``widget`` changes leaves in one message, sent the
+    moment the websocket is free.
+
+    Panel handles a change in ``_change_event``, while Bokeh is still writing its "OK"
+    reply to the browser's patch: the websocket's write lock is held, so each message made
+    then is queued and retried after a 10 ms sleep (``panel.io.document._dispatch_msgs``).
+    An EditableFloatSlider's slider change sets its text box (one such message) before the
+    solve publishes the plots (another). Here the handling waits for the lock (the reply
+    takes well under a millisecond) and runs under one ``hold`` of the document: the text
+    box and the plots go out together, at once. Each message costs the server its
+    serialisation over all of the session's models (~2 ms with 50 sessions open, measured
+    with benchmarks/load.py). Private method of Panel 1.x, wrapped per instance; if a later
+    Panel drops it, changes are handled as before."""
+    change_event = getattr(widget, "_change_event", None)
+    if change_event is None:
+        return
+
+    def held_change_event(doc, _change_event=change_event):
+        lock = _busy_write_lock()
+        if lock is None:
+            with hold(doc):
+                _change_event(doc)
+            return
+
+        async def when_free():
+            async with lock:
+                pass
+            ctx = doc.session_context
+            if ctx is not None and ctx.destroyed:  # the browser left meanwhile
+                return
+            with set_curdoc(doc):
+                try:
+                    with hold(doc):
+                        _change_event(doc)
+                except Exception as exc:  # as Panel's own _change_coroutine does
+                    pn.state._handle_exception(exc)
+
+        doc.add_next_tick_callback(when_free)
+
+    widget._change_event = held_change_event
