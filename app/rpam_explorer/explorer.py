@@ -767,7 +767,7 @@ def _one_message(widget):
     then is queued and retried after a 10 ms sleep (``panel.io.document._dispatch_msgs``).
     An EditableFloatSlider's slider change sets its text box (one such message) before the
     solve publishes the plots (another). Here the handling waits for the lock (the reply
-    takes well under a millisecond) and runs under one ``hold`` of the document: the text
+    is written within a few milliseconds of the patch arriving) and runs under one ``hold`` of the document: the text
     box and the plots go out together, at once. Each message costs the server its
     serialisation over all of the session's models (~2 ms with 50 sessions open, measured
     with benchmarks/load.py). Private method of Panel 1.x, wrapped per instance; if a later
