@@ -439,7 +439,23 @@ def test_a_slider_change_reaches_the_page_as_one_message_with_its_text_box(serve
         finally:
             await s.close()
 
-    for phi, patches in asyncio.run(run()):
+    # in a thread of its own: in the whole suite the main thread holds pytest-playwright's loop
+    import threading
+
+    box = {}
+
+    def in_thread():
+        try:
+            box["value"] = asyncio.run(run())
+        except BaseException as exc:  # reported below, in the test's thread
+            box["error"] = exc
+
+    t = threading.Thread(target=in_thread)
+    t.start()
+    t.join(120)
+    if "error" in box:
+        raise box["error"]
+    for phi, patches in box["value"]:
         assert len(patches) == 2, [[(e["kind"], e.get("attr")) for e in p] for p in patches]
         first = patches[0]
         assert any(e["kind"] == "ColumnDataChanged" for e in first)
