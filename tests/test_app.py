@@ -385,3 +385,17 @@ def test_legend_icons_show_each_models_first_curve_colour(ex):
             first = f.src_theta[m].data["color"][0]
             assert list(f.legend_theta[m].data_source.data["color"]) == [first]
             assert list(f.legend_i[m].data_source.data["color"]) == [first]
+
+
+def test_every_control_handles_its_browser_changes_and_clicks_held_when_free(ex):
+    """Each control's browser changes (and each button's clicks) run through
+    explorer._one_message: under one hold, once the websocket is free. The slider's own
+    effect is checked over the Bokeh protocol in test_app_serve.py."""
+    from rpam_explorer.explorer import _parts
+
+    controls = [*ex._w.values(), *ex._preset_buttons, ex._cal_button, ex._use_h]
+    for w in controls:
+        for part in _parts(w):
+            for name in ("_change_event", "_process_bokeh_event"):
+                assert getattr(part, name).__qualname__ == "_held_when_free.<locals>.held", (part, name)
+    assert len(_parts(ex._w["phi"])) == 3

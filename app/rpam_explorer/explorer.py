@@ -130,9 +130,6 @@ class Explorer(pn.viewable.Viewer):
         self._tabs = None  # the layout, once built
         self._pending = None  # the scheduled text update, if any
         self._busy = False
-        self._deferred = None  # a solved view waiting for the websocket (see _publish)
-        self._deferring = False
-        self._closed = False  # the session has been destroyed
         self.figures = Figures()
         self._messages = {c: pn.pane.Alert("", alert_type="danger", visible=False, margin=(0, 10),
                                            css_classes=["rpam-message", f"rpam-msg-{c}"])
@@ -241,39 +238,10 @@ class Explorer(pn.viewable.Viewer):
         return True
 
     def _publish(self, view):
-        """Every change of this solve goes to the browser as one message.
-
-        A slider change is handled while Bokeh is still writing its "OK" reply to the
-        browser's patch, so the websocket's write lock is often held when the solve ends.
-        Panel then queues our message and retries only after sleeping 10 ms
-        (``panel.io.document._dispatch_msgs``). When the lock is held we wait for it
-        instead and publish the moment it is free (the newest view, if several came)."""
-        lock = _busy_write_lock()
-        if lock is None:
-            with hold():  # every change of this solve goes to the browser as one message
-                self._publish_held(view)
-            return
-        doc = pn.state.curdoc
-        self._deferred = view
-        if self._deferring:
-            return
-        self._deferring = True
-
-        async def publish():
-            async with lock:
-                pass
-            self._deferring = False
-            view, self._deferred = self._deferred, None
-            if view is None or self._closed:
-                return
-            try:
-                with set_curdoc(doc), hold(doc):
-                    self._publish_held(view)
-            except Exception as exc:
-                log.exception("publish failed")
-                self._on_callback_error(exc)
-
-        doc.add_next_tick_callback(publish)
+        """Every change of this solve goes to the browser as one message (with whatever
+        else the browser change that caused it changed: see _one_message)."""
+        with hold():
+            self._publish_held(view)
 
     def _publish_held(self, view):
         _maybe_fault("publish", view.params["phi"])
@@ -556,8 +524,6 @@ class Explorer(pn.viewable.Viewer):
     def _release(self):
         """Session closed: drop the results and the plotted data held for it, and the
         entries Panel's link registry keeps for this session's widgets (see _drop_links)."""
-        self._closed = True
-        self._deferred = None
         self._view = None
         gcpolicy.session_closed()
         self._calibration = None
@@ -619,6 +585,9 @@ class Explorer(pn.viewable.Viewer):
             b = W.Button(label=p["title"], width=62, margin=(2, 2), css_classes=[f"preset-{name}"])
             b.on_click(lambda e, n=name: self.apply_preset(n))
             self._preset_buttons.append(b)
+        for w in [*self._w.values(), *self._preset_buttons, self._cal_button, self._use_h]:
+            for part in _parts(w):
+                _one_message(part)
 
     def _with_message(self, *controls, widgets=()):
         items = [self._w[w] for w in widgets]
@@ -748,39 +717,45 @@ def _no_debounce(widget):
     benchmarks/load.py): ``_busy__ignore`` names the properties it skips. Private attributes
     of Panel 1.x, set per instance; harmless if a later Panel drops them.
     """
-    parts = [widget]
-    for attr in ("_slider", "_value_edit"):
-        if hasattr(widget, attr):
-            parts.append(getattr(widget, attr))
-    for w in parts:
+    for w in _parts(widget):
         w._debounce = 0
         w._busy__ignore = [*type(w)._busy__ignore, "value", "value_throttled"]
-        _one_message(w)
+
+
+def _parts(widget):
+    """A widget and the widgets it is made of (an EditableFloatSlider's slider and box)."""
+    return [widget] + [getattr(widget, a) for a in ("_slider", "_value_edit") if hasattr(widget, a)]
 
 
 def _one_message(widget):
-    """Everything one browser change of ``widget`` changes leaves in one message, sent the
-    moment the websocket is free.
+    """Everything one browser change or click of ``widget`` changes leaves in one message,
+    sent the moment the websocket is free.
 
-    Panel handles a change in ``_change_event``, while Bokeh is still writing its "OK"
-    reply to the browser's patch: the websocket's write lock is held, so each message made
-    then is queued and retried after a 10 ms sleep (``panel.io.document._dispatch_msgs``).
-    An EditableFloatSlider's slider change sets its text box (one such message) before the
-    solve publishes the plots (another). Here the handling waits for the lock (the reply
-    is written within a few milliseconds of the patch arriving) and runs under one ``hold`` of the document: the text
-    box and the plots go out together, at once. Each message costs the server its
-    serialisation over all of the session's models (~2 ms with 50 sessions open, measured
-    with benchmarks/load.py). Private method of Panel 1.x, wrapped per instance; if a later
-    Panel drops it, changes are handled as before."""
-    change_event = getattr(widget, "_change_event", None)
-    if change_event is None:
-        return
+    Panel handles a browser change in ``_change_event`` (a click in ``_process_bokeh_event``)
+    while Bokeh is still writing its "OK" reply to the browser's message: the websocket's
+    write lock is held, so each message made then is queued and retried after a 10 ms sleep
+    (``panel.io.document._dispatch_msgs``). An EditableFloatSlider's slider change also
+    sets its text box (one such message) before the solve publishes the plots (another).
+    Here the handling waits for the lock (the reply is written within a few milliseconds of
+    the patch arriving) and runs under one ``hold`` of the document: the text box and the
+    plots go out together, at once. Each message costs the server its serialisation over
+    all of the session's models (~2 ms with 50 sessions open, measured with
+    benchmarks/load.py). Private methods of Panel 1.x, wrapped per instance; if a later
+    Panel drops them, changes are handled as before."""
+    for name in ("_change_event", "_process_bokeh_event"):
+        handle = getattr(widget, name, None)
+        if handle is not None:
+            setattr(widget, name, _held_when_free(handle))
 
-    def held_change_event(doc, _change_event=change_event):
+
+def _held_when_free(handle):
+    """``handle(doc, *args)`` under one hold of ``doc``, once its websocket is free."""
+
+    def held(doc, *args):
         lock = _busy_write_lock()
         if lock is None:
             with hold(doc):
-                _change_event(doc)
+                handle(doc, *args)
             return
 
         async def when_free():
@@ -792,10 +767,10 @@ def _one_message(widget):
             with set_curdoc(doc):
                 try:
                     with hold(doc):
-                        _change_event(doc)
+                        handle(doc, *args)
                 except Exception as exc:  # as Panel's own _change_coroutine does
                     pn.state._handle_exception(exc)
 
         doc.add_next_tick_callback(when_free)
 
-    widget._change_event = held_change_event
+    return held
