@@ -7,7 +7,8 @@ Starts the explorer the way the Dockerfile does (``python -m app.serve``, whose 
 reaped), warms it up with ``--warmup`` sessions, then opens ``--sessions`` more in waves of
 ``--concurrent`` (one browser context each, Debian's /usr/bin/chromium, 127.0.0.1 only).
 Each session waits for its plots, moves the φ slider once and closes. After each 50 the
-script waits for the server to reap the closed sessions and reads the server's RSS.
+script waits for the server to reap the closed sessions and collect what they left, and
+reads the server's RSS.
 Prints the RSS after warm-up, after every 50 sessions, and the growth per 100 sessions
 against the target of at most 5 MB per 100 sessions. Bounded: every wait has a timeout.
 """
@@ -37,11 +38,17 @@ load = _load("load")
 
 
 def reap_wait_s():
-    """How long the server keeps a closed session before it reaps it (the serve settings)."""
+    """How long after its last session closed the server has reaped them all and collected
+    what they left (the serve settings): a session is reaped at most CHECK_UNUSED_MS +
+    UNUSED_LIFETIME_MS after it closed, and the gc policy's full collection runs
+    COLLECT_DELAY_S after a reap (gcpolicy.py). Reading the RSS before that collection
+    counts the garbage of the last sessions reaped (seen: +40 MB in one reading, gone in
+    the next)."""
     sys.path[:0] = [str(ROOT / "app"), str(ROOT)]  # the explorer's package, and rpam next to it
+    from rpam_explorer.gcpolicy import COLLECT_DELAY_S
     from rpam_explorer.serving import CHECK_UNUSED_MS, UNUSED_LIFETIME_MS
 
-    return (CHECK_UNUSED_MS + UNUSED_LIFETIME_MS) / 1000 + 2.0
+    return (CHECK_UNUSED_MS + UNUSED_LIFETIME_MS) / 1000 + COLLECT_DELAY_S + 2.0
 
 
 async def one(browser, url, seed, errors):
@@ -107,7 +114,7 @@ def main(argv=None):
         proc, url = load.start_explorer(1, log_path)
         try:
             print(f"explorer: python -m app.serve; idle RSS {load.rss_mb(proc.pid):.1f} MB; "
-                  f"closed sessions reaped after {reap_wait_s():.0f} s")
+                  f"closed sessions reaped and collected within {reap_wait_s():.0f} s")
             rows, errors, server_errors, live = asyncio.run(soak(url, proc.pid, args, log_path))
         finally:
             proc.terminate()
