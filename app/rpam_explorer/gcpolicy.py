@@ -13,14 +13,19 @@ to the permanent generation, which automatic collections skip, so they only walk
 was made since (tens of ms). What a closed session leaves behind is still collected:
 when a session closes, a full collection is scheduled ``COLLECT_DELAY_S`` later (after
 Panel and Bokeh have let go of the session), which first unfreezes everything, collects,
-and freezes the survivors again. Reference counting frees everything that is not in a cycle
-at once, as always. Nothing here changes what the app computes or shows.
+and freezes the survivors again, then returns the C allocator's free pages to the system
+(glibc's ``malloc_trim``; with ``PYTHONMALLOC=malloc``, which ``python -m app.serve`` sets on
+glibc Linux, that is nearly all a closed session used: serving.exec_with_allocator).
+Reference counting frees everything that is not in a cycle at once, as always. Nothing
+here changes what the app computes or shows.
 """
 
 from __future__ import annotations
 
+import ctypes
 import gc
 import logging
+import time
 
 log = logging.getLogger("bokeh.server.rpam_gcpolicy")
 
@@ -58,12 +63,30 @@ def session_closed(call_later=None):
     _state["pending"] = call_later(COLLECT_DELAY_S, full_collection)
 
 
-def full_collection():
-    """Unfreeze, collect every generation, freeze the survivors. Returns what was collected."""
+def _malloc_trim():
+    """glibc's ``malloc_trim(0)``, or None where the C library has none (musl, macOS)."""
+    try:
+        fn = ctypes.CDLL(None).malloc_trim
+    except (AttributeError, OSError):
+        return None
+    fn.argtypes, fn.restype = [ctypes.c_size_t], ctypes.c_int
+    return lambda: fn(0)
+
+
+def full_collection(trim=None):
+    """Unfreeze, collect every generation, freeze the survivors, then hand the C allocator's
+    free pages back to the system (``trim``: glibc's malloc_trim by default; nothing where
+    there is none). Returns what was collected."""
     _state["pending"] = None
     gc.unfreeze()
     n = gc.collect()
     if _state["enabled"]:
         gc.freeze()
-    log.info("gc policy: full collection after a session closed: %d objects collected", n)
+    trim = _malloc_trim() if trim is None else trim
+    t0 = time.perf_counter()
+    if trim is not None:
+        trim()
+    log.info("gc policy: full collection after a session closed: %d objects collected; "
+             "free memory %s in %.1f ms", n, "returned" if trim else "kept (no malloc_trim)",
+             (time.perf_counter() - t0) * 1e3)
     return n
