@@ -129,3 +129,42 @@ def test_closed_sessions_release_their_explorer_and_figures(app_server):
     time.sleep(0.3)  # the session-destroyed callbacks run on the server's loop
     assert _alive(Explorer) == base_explorers
     assert _alive(Figures) == base_figures
+
+
+def _blocks():
+    """Python's allocated memory blocks once every cycle is collected (``sys.getallocatedblocks``:
+    every live object and buffer the interpreter allocated), the leak measure that RSS is not:
+    RSS also counts allocator pages kept after their objects were freed."""
+    gc.collect()
+    gc.collect()
+    return sys.getallocatedblocks()
+
+
+def _round(srv, url, n):
+    clients = _Clients(url, n)
+    try:
+        clients.open()
+        held = _blocks()
+    finally:
+        clients.close()
+    assert _wait_reaped(srv) == 0, "closed sessions were not reaped"
+    time.sleep(0.3)
+    return held
+
+
+def test_sessions_leave_no_residue_in_python_memory(app_server):
+    """After a first round has filled the libraries' caches, further rounds of sessions opened
+    and closed leave the interpreter's allocated blocks where they were: a residue of even
+    1 % of what a session holds, per session, would fail."""
+    srv, url = app_server
+    n = 4
+    assert _wait_reaped(srv) == 0
+    _round(srv, url, n)  # warm-up: first-use caches of Panel, Bokeh, param, rpam
+    before = _blocks()
+    held = _round(srv, url, n) - before  # what n open sessions hold
+    _round(srv, url, n)
+    residue = _blocks() - before
+    per_session = held / n
+    assert per_session > 10_000, f"a session holds only {per_session:.0f} blocks: not measured"
+    assert residue / (2 * n) < 0.01 * per_session, (
+        f"{residue} blocks left by {2 * n} closed sessions (a session holds {per_session:.0f})")
