@@ -10,7 +10,11 @@ Each session waits for its plots, moves the φ slider once and closes. After eac
 script waits for the server to reap the closed sessions and collect what they left, and
 reads the server's RSS.
 Prints the RSS after warm-up, after every 50 sessions, and the growth per 100 sessions
-against the target of at most 5 MB per 100 sessions. Bounded: every wait has a timeout.
+against the target of at most 5 MB per 100 sessions, from the first and last readings and,
+less sensitive to any one reading, as the least-squares slope through all of them.
+Also prints the server's Python allocator (``python -m app.serve`` runs itself with
+PYTHONMALLOC=malloc on glibc Linux, serving.exec_with_allocator; set PYTHONMALLOC=pymalloc
+to soak Python's default). Bounded: every wait has a timeout.
 """
 
 from __future__ import annotations
@@ -35,6 +39,32 @@ def _load(name):
 
 
 load = _load("load")
+
+
+def allocator(pid):
+    """The server's PYTHONMALLOC as its process sees it ("pymalloc" when unset: Python's default)."""
+    try:
+        env = Path(f"/proc/{pid}/environ").read_bytes().split(b"\0")
+    except OSError:
+        return "unknown"
+    found = [e.split(b"=", 1)[1].decode() for e in env if e.startswith(b"PYTHONMALLOC=")]
+    return found[0] if found else "pymalloc"
+
+
+def slope_per_100(rows):
+    """Least-squares growth [MB per 100 sessions] through (sessions, RSS) readings, with its
+    standard error (nan for fewer than 3 readings)."""
+    import numpy as np
+
+    n, r = (np.array(v, float) for v in zip(*rows))
+    if len(n) < 2 or np.ptp(n) == 0:
+        return float("nan"), float("nan")
+    k, c = np.polyfit(n, r, 1)
+    if len(n) < 3:
+        return 100 * k, float("nan")
+    res = r - (k * n + c)
+    se = np.sqrt(res @ res / (len(n) - 2) / ((n - n.mean()) ** 2).sum())
+    return 100 * k, 100 * se
 
 
 def reap_wait_s():
@@ -113,7 +143,8 @@ def main(argv=None):
         log_path = Path(tmp) / "server.log"
         proc, url = load.start_explorer(1, log_path)
         try:
-            print(f"explorer: python -m app.serve; idle RSS {load.rss_mb(proc.pid):.1f} MB; "
+            print(f"explorer: python -m app.serve (allocator {allocator(proc.pid)}); "
+                  f"idle RSS {load.rss_mb(proc.pid):.1f} MB; "
                   f"closed sessions reaped and collected within {reap_wait_s():.0f} s")
             rows, errors, server_errors, live = asyncio.run(soak(url, proc.pid, args, log_path))
         finally:
@@ -123,6 +154,9 @@ def main(argv=None):
     per100 = (r1 - r0) / max(n1 - n0, 1) * 100
     print(f"RSS growth: {r1 - r0:+.1f} MB over {n1 - n0} sessions = {per100:+.2f} MB per 100 sessions "
           f"(target <= 5 MB per 100): {'met' if per100 <= 5 else 'MISSED'}")
+    fit, se = slope_per_100(rows)
+    print(f"least-squares growth through all {len(rows)} readings: {fit:+.2f} ± {se:.2f} MB per 100 "
+          f"sessions: {'met' if fit <= 5 else 'MISSED'}")
     print(f"errors: {len(errors)} in the browser, {len(server_errors)} in the server log")
     for e in (errors + server_errors)[:5]:
         print(f"  {e[:800]}")

@@ -1,0 +1,37 @@
+"""The arithmetic of the benchmark scripts' verdicts (benchmarks/soak.py), which print the
+figures the issues' targets are judged on."""
+
+import importlib.util
+import math
+import os
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def soak():
+    spec = importlib.util.spec_from_file_location("rpam_bench_soak", ROOT / "benchmarks" / "soak.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_soak_slope_is_the_least_squares_growth_per_100_sessions(soak):
+    line = [(n, 300.0 + 0.04 * n) for n in range(0, 401, 50)]  # 4 MB per 100, exactly
+    k, se = soak.slope_per_100(line)
+    assert k == pytest.approx(4.0) and se == pytest.approx(0.0, abs=1e-9)
+    # one high reading at the end moves the two-point figure far more than the fit
+    bumped = line[:-1] + [(400, line[-1][1] + 30.0)]
+    k2, se2 = soak.slope_per_100(bumped)
+    two_point = (bumped[-1][1] - bumped[0][1]) / 400 * 100
+    assert two_point == pytest.approx(11.5) and 4.0 < k2 < two_point and se2 > 0
+    assert math.isnan(soak.slope_per_100([(0, 1.0), (50, 2.0)])[1])  # no error from 2 readings
+    assert math.isnan(soak.slope_per_100([(0, 1.0)])[0])
+
+
+def test_soak_reads_the_servers_allocator_from_its_process(soak):
+    assert soak.allocator(os.getpid()) == os.environ.get("PYTHONMALLOC", "pymalloc")
+    assert soak.allocator(2 ** 22 + 12345) == "unknown"  # no such process
