@@ -6,7 +6,8 @@ import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from rpam_explorer.serving import main  # noqa: E402
+from rpam_explorer.serving import exec_with_allocator, main  # noqa: E402
 
 if __name__ == "__main__":
+    exec_with_allocator()  # once: glibc's malloc for Python's objects (see its docstring)
     sys.exit(main())

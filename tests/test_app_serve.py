@@ -136,6 +136,39 @@ def test_main_applies_the_nodelay_hook_before_serving(monkeypatch):
     assert seen["nodelay"] and seen["argv"][:2] == ["panel", "serve"]
 
 
+GLIBC_LINUX = sys.platform.startswith("linux") and __import__("platform").libc_ver()[0] == "glibc"
+
+
+def test_glibc_is_recognised_where_it_runs():
+    assert serving._glibc() is GLIBC_LINUX
+
+
+@pytest.mark.skipif(not GLIBC_LINUX, reason="the allocator switch is for glibc Linux only")
+def test_the_entry_runs_again_with_glibcs_malloc_once_unless_the_user_chose():
+    calls = []
+
+    def execve(path, args, env):
+        calls.append((path, args, env))
+
+    env = {"HOME": "/tmp", "RPAM_PORT": "5999"}
+    assert serving.exec_with_allocator(env, execve) is True
+    (path, args, new_env), = calls
+    assert path == sys.executable and args == [sys.executable, *sys.orig_argv[1:]]
+    assert new_env == dict(env, PYTHONMALLOC="malloc") and "PYTHONMALLOC" not in env
+    # the exec'd process finds it set: no second exec; a value the user set is kept
+    for chosen in ("malloc", "pymalloc", "malloc_debug"):
+        assert serving.exec_with_allocator(dict(env, PYTHONMALLOC=chosen), execve) is False
+    assert len(calls) == 1
+
+
+def test_no_allocator_switch_off_glibc_linux(monkeypatch):
+    monkeypatch.setattr(sys, "platform", "darwin")
+    assert serving.exec_with_allocator({}, lambda *a: pytest.fail("exec'd off Linux")) is False
+    monkeypatch.setattr(sys, "platform", "linux")
+    monkeypatch.setattr(serving, "_glibc", lambda: False)  # musl (Alpine)
+    assert serving.exec_with_allocator({}, lambda *a: pytest.fail("exec'd without glibc")) is False
+
+
 def test_nodelay_hook_is_idempotent_and_wraps_bokehs_handler():
     from bokeh.server.views.ws import WSHandler
     from panel.io.server import WSHandler as PanelWSHandler
@@ -228,6 +261,15 @@ def server():
 @pytest.mark.server
 def test_served_app_answers_page_and_liveness(server):
     assert_serves_page_and_liveness(server)
+
+
+@pytest.mark.server
+@pytest.mark.skipif(not GLIBC_LINUX or "PYTHONMALLOC" in os.environ,
+                    reason="glibc Linux, with PYTHONMALLOC not set by whoever runs the tests")
+def test_the_served_command_runs_with_glibcs_malloc_in_its_own_process(server):
+    environ = Path(f"/proc/{server.proc.pid}/environ").read_bytes().split(b"\0")
+    assert b"PYTHONMALLOC=malloc" in environ  # the pid the test started, after its exec
+    assert log_is_clean(server.log()), server.log()
 
 
 def first_line(path, min_len=20):

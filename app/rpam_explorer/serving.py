@@ -9,6 +9,8 @@ Environment (all optional; a bad value stops ``main`` with one line and exit sta
                        (default localhost:PORT and 127.0.0.1:PORT)
   RPAM_ALLOW_ANY_ORIGIN  1 to accept an origin whose host is ``*`` (default 0: refused)
   RPAM_NUM_PROCS       server processes, an integer >= 1 (default 1)
+  PYTHONMALLOC         Python's allocator; unset, ``python -m app.serve`` sets it to
+                       ``malloc`` on glibc Linux (see :func:`exec_with_allocator`)
 
 Why a ``*`` origin is refused: the origin check is what stops any other web page that a
 student has open from opening a websocket to this server (the server has no login) and
@@ -115,6 +117,42 @@ def guard_component_route():
 
     parse_url_path._rpam_guarded = True
     ComponentResourceHandler.parse_url_path = parse_url_path
+
+
+#: Python's allocator for the served process on glibc Linux (PYTHONMALLOC).
+ALLOCATOR = "malloc"
+
+
+def _glibc():
+    """True when this process runs on glibc (not musl, not macOS or Windows)."""
+    try:
+        return (os.confstr("CS_GNU_LIBC_VERSION") or "").startswith("glibc")
+    except (AttributeError, KeyError, OSError, ValueError):
+        return False
+
+
+def exec_with_allocator(environ=None, execve=os.execve):
+    """Run this command again, in this process (same pid), with ``PYTHONMALLOC=malloc``:
+    only on glibc Linux, only when PYTHONMALLOC is unset (a value the user set is kept, e.g.
+    ``PYTHONMALLOC=pymalloc`` for Python's default), and only from the program entry
+    (app/serve.py), never from ``main`` (which tests call in their own process).
+    Returns False when it does not exec.
+
+    Why: Python's own small-object allocator (pymalloc) keeps each 1 MiB arena until the
+    last object in it is freed. Each session allocates about 80 000 blocks across those
+    arenas, and a few objects that outlive it (library caches, timers) keep the arena
+    resident, so after sessions close RSS stays near the peak of concurrent sessions, and
+    reads 20-30 MB higher or lower from one reading to the next (benchmarks/soak.py:
+    159-186 arenas held for 75 MB of live objects, the same objects at every reading).
+    With glibc's malloc, the gc policy's ``malloc_trim`` after a collection returns every
+    free page (gcpolicy.py), so the RSS follows what is alive."""
+    environ = os.environ if environ is None else environ
+    if environ.get("PYTHONMALLOC") or not sys.platform.startswith("linux"):
+        return False
+    if not _glibc():
+        return False
+    execve(sys.executable, [sys.executable, *sys.orig_argv[1:]], dict(environ, PYTHONMALLOC=ALLOCATOR))
+    return True
 
 
 def process_hooks():
