@@ -156,6 +156,8 @@ def test_sessions_leave_no_residue_in_python_memory(app_server):
     """After a first round has filled the libraries' caches, further rounds of sessions opened
     and closed leave the interpreter's allocated blocks where they were: a residue of even
     1 % of what a session holds, per session, would fail."""
+    if sys.getallocatedblocks() == 0:
+        pytest.skip("blocks are counted by Python's own allocator only (PYTHONMALLOC=malloc here)")
     srv, url = app_server
     n = 4
     assert _wait_reaped(srv) == 0
