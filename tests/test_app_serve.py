@@ -160,6 +160,11 @@ def test_the_entry_runs_again_with_glibcs_malloc_once_unless_the_user_chose():
         assert serving.exec_with_allocator(dict(env, PYTHONMALLOC=chosen), execve) is False
     assert len(calls) == 1
 
+    def failing(path, args, env):
+        raise PermissionError(13, "Permission denied", path)
+
+    assert serving.exec_with_allocator(env, failing) is False  # serves on, with the allocator it has
+
 
 def test_no_allocator_switch_off_glibc_linux(monkeypatch):
     monkeypatch.setattr(sys, "platform", "darwin")

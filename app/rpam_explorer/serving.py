@@ -136,22 +136,27 @@ def exec_with_allocator(environ=None, execve=os.execve):
     only on glibc Linux, only when PYTHONMALLOC is unset (a value the user set is kept, e.g.
     ``PYTHONMALLOC=pymalloc`` for Python's default), and only from the program entry
     (app/serve.py), never from ``main`` (which tests call in their own process).
-    Returns False when it does not exec.
+    Returns False when it does not exec (also when the exec itself fails: the server then
+    starts with the allocator it has).
 
     Why: Python's own small-object allocator (pymalloc) keeps each 1 MiB arena until the
     last object in it is freed. Each session allocates about 80 000 blocks across those
     arenas, and a few objects that outlive it (library caches, timers) keep the arena
     resident, so after sessions close RSS stays near the peak of concurrent sessions, and
-    reads 20-30 MB higher or lower from one reading to the next (benchmarks/soak.py:
-    159-186 arenas held for 75 MB of live objects, the same objects at every reading).
+    reads 20-30 MB higher or lower from one reading to the next (counted inside a server
+    under benchmarks/soak.py: 159-186 arenas held for 75 MB of live objects, the same
+    objects at every reading).
     With glibc's malloc, the gc policy's ``malloc_trim`` after a collection returns every
     free page (gcpolicy.py), so the RSS follows what is alive."""
     environ = os.environ if environ is None else environ
     if environ.get("PYTHONMALLOC") or not sys.platform.startswith("linux"):
         return False
-    if not _glibc():
+    if not _glibc() or not sys.executable:
         return False
-    execve(sys.executable, [sys.executable, *sys.orig_argv[1:]], dict(environ, PYTHONMALLOC=ALLOCATOR))
+    try:
+        execve(sys.executable, [sys.executable, *sys.orig_argv[1:]], dict(environ, PYTHONMALLOC=ALLOCATOR))
+    except OSError:
+        return False
     return True
 
 
