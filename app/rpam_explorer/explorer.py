@@ -586,8 +586,7 @@ class Explorer(pn.viewable.Viewer):
             b.on_click(lambda e, n=name: self.apply_preset(n))
             self._preset_buttons.append(b)
         for w in [*self._w.values(), *self._preset_buttons, self._cal_button, self._use_h]:
-            for part in _parts(w):
-                _one_message(part)
+            _one_message(w)
 
     def _with_message(self, *controls, widgets=()):
         items = [self._w[w] for w in widgets]
@@ -741,11 +740,13 @@ def _one_message(widget):
     plots go out together, at once. Each message costs the server its serialisation over
     all of the session's models (~2 ms with 50 sessions open, measured with
     benchmarks/load.py). Private methods of Panel 1.x, wrapped per instance; if a later
-    Panel drops them, changes are handled as before."""
-    for name in ("_change_event", "_process_bokeh_event"):
-        handle = getattr(widget, name, None)
-        if handle is not None:
-            setattr(widget, name, _held_when_free(handle))
+    Panel drops them, changes are handled as before. Applied to the widget and its parts
+    (:func:`_parts`), as :func:`_no_debounce` is."""
+    for w in _parts(widget):
+        for name in ("_change_event", "_process_bokeh_event"):
+            handle = getattr(w, name, None)
+            if handle is not None:
+                setattr(w, name, _held_when_free(handle))
 
 
 def _held_when_free(handle):
