@@ -44,7 +44,7 @@ from ._presets import PRESETS, get_preset
 from ._reproduce import reproduce
 from ._result import BatchResult, Result, read_csv
 from ._solve import DEFAULTS, solve, solve_batch
-from ._validate import LIMITS, ParameterError
+from ._validate import EULER_STABILITY_LIMIT, LIMITS, PHI_MIN, ParameterError
 
 __all__ = [
     "__version__",
@@ -65,6 +65,8 @@ __all__ = [
     "PRESETS",
     "get_preset",
     "LIMITS",
+    "PHI_MIN",
+    "EULER_STABILITY_LIMIT",
     "coaxial",
     "double_shearing",
     "revised_double_shearing",

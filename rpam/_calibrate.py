@@ -270,7 +270,7 @@ def calibrate_grid(
     Parameters
     ----------
     phis : array_like
-        Angles of internal friction [deg], 0 < phi <= 90.
+        Angles of internal friction [deg], 1e-6 <= phi <= 90.
     i_targets : array_like
         Target averaged deviations [deg], each < 0.
     tol : float
@@ -477,7 +477,7 @@ def calibrate_h(
     Parameters
     ----------
     phi : float
-        Angle of internal friction [deg], 0 < phi <= 90.
+        Angle of internal friction [deg], 1e-6 <= phi <= 90.
     i_target : float
         Measured (target) averaged deviation i [deg], < 0.
     tol : float

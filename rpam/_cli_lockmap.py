@@ -7,7 +7,7 @@ import sys
 from ._cli import fmt_default
 from ._lockmap import LOCK_WINDOW, lock_map, where
 from ._solve import DEFAULTS
-from ._validate import ParameterError
+from ._validate import ParameterError, describe
 
 
 def add_parser(sub):
@@ -73,7 +73,7 @@ def _run_where(args):
         if getattr(args, name):
             raise ParameterError("--" + name, getattr(args, name), "only without --where")
     if args.phi is None:
-        raise ParameterError("phi", None, "required with --where: 0 < phi <= 90 [deg]")
+        raise ParameterError("phi", None, "required with --where: " + describe("phi"))
     p = where(args.where, phi=args.phi, h=args.h, A=args.A, omega=args.omega,
               theta0=args.theta0, window=tuple(args.window))
     h = "" if p.h is None else f", h = {p.h:g}"

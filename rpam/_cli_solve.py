@@ -21,7 +21,7 @@ def add_parser(sub):
     )
     p.add_argument("model", choices=list(MODELS), metavar="MODEL", help="one of: " + ", ".join(MODELS))
     p.add_argument("--flow", choices=list(FLOWS), default="rpam", help="flow (default: rpam)")
-    p.add_argument("--phi", type=float, help="angle of internal friction [deg], 0 < phi <= 90 "
+    p.add_argument("--phi", type=float, help="angle of internal friction [deg], 1e-6 <= phi <= 90 "
                    "(required except for coaxial)")
     p.add_argument("--h", type=float, help="revised double-shearing parameter [-], h >= 0 "
                    "(-1 gives back double-shearing)")
@@ -69,6 +69,8 @@ def run(args):
     else:
         sys.stdout.write(text)
         sys.stdout.flush()
-    if not r.success:
+    if not r.euler_stable:  # the numbers written are not a solution: one warning line
+        print(f"rpam: warning: {r.message}", file=sys.stderr)
+    elif not r.success:  # masked samples where the model has no real solution
         print(f"rpam: note: {r.message}", file=sys.stderr)
     return 0

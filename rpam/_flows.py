@@ -70,6 +70,13 @@ class Flow:
         """How fast the rates themselves turn [rad/s] (0 for a steady flow)."""
         return 0.0
 
+    def deviator_radius_max(self) -> float:
+        """The largest radius of the strain-rate circle over all t [1/s]:
+        max sqrt(D_alpha^2 + D_beta^2), eq (6). The rate models' right-hand side
+        c (D_alpha sin 2 theta_T - D_beta cos 2 theta_T) - W12 changes with theta_T at
+        most 2 |c| times this, which sets Euler's stability limit."""
+        raise NotImplementedError
+
 
 @dataclass(frozen=True)
 class RPAMFlow(Flow):
@@ -127,6 +134,9 @@ class RPAMFlow(Flow):
     def forcing_rate(self):
         return 2.0 * abs(self.omega)
 
+    def deviator_radius_max(self):
+        return 2.0 * abs(self.A)  # D_alpha^2 + D_beta^2 = 4 A^2, eq (13)
+
 
 @dataclass(frozen=True)
 class SimpleShearFlow(Flow):
@@ -170,6 +180,9 @@ class SimpleShearFlow(Flow):
 
     def rate_scale(self):
         return abs(self.gamma_dot)
+
+    def deviator_radius_max(self):
+        return abs(self.gamma_dot)  # D_alpha = 0, D_beta = gamma_dot
 
 
 FLOWS = {"rpam": RPAMFlow, "simple-shear": SimpleShearFlow}

@@ -149,7 +149,7 @@ def reduction(model, *, phi, h=None, A=None, omega=None):
     model : {"double-shearing", "revised-double-shearing"}
         A rate model of :data:`rpam.MODELS`.
     phi : float
-        Angle of internal friction [deg], 0 < phi <= 90.
+        Angle of internal friction [deg], 1e-6 <= phi <= 90.
     h : float, optional
         Parameter of the revised model [-], h >= 0 (or -1, which gives back
         double-shearing); required for it, refused for double-shearing.
@@ -206,7 +206,7 @@ def h_from_a(a, *, phi, b):
     a : float or array_like
         Reduced coupling [-], a >= 0.
     phi : float or array_like
-        Angle of internal friction [deg], 0 < phi <= 90 (broadcast with ``a``).
+        Angle of internal friction [deg], 1e-6 <= phi <= 90 (broadcast with ``a``).
     b : float
         b = A / omega [-], 0 < b.
 

@@ -104,7 +104,7 @@ def double_shearing(theta_T, D11, D22, D12, W12, phi):
     W12 : array_like
         Spin [1/s].
     phi : array_like
-        Angle of internal friction [deg], 0 < phi <= 90.
+        Angle of internal friction [deg], 1e-6 <= phi <= 90.
 
     Returns
     -------
@@ -144,7 +144,7 @@ def revised_double_shearing(theta_T, D11, D22, D12, W12, phi, h):
     W12 : array_like
         Spin [1/s].
     phi : array_like
-        Angle of internal friction [deg], 0 < phi <= 90.
+        Angle of internal friction [deg], 1e-6 <= phi <= 90.
     h : array_like
         Model parameter [-], h >= 0.  h = -1 gives back :func:`double_shearing`
         (against the micro-analysis of the paper, accepted only for that check).

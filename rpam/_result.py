@@ -14,6 +14,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from ._validate import EULER_STABILITY_LIMIT
+
 __all__ = ["Result", "BatchResult", "read_csv", "PARAM_COLUMNS", "csv_header"]
 
 #: Parameter -> (metadata key with its unit, CLI flag).
@@ -92,6 +94,11 @@ class Result:
         The integrator's method, step or tolerances, and work.
     equations : str
         The paper's equations this result implements.
+    euler_stability : float or None
+        For ``method="euler"``: dt x max|df/dtheta_T| [-], where f = dtheta_T/dt is the
+        model's right-hand side (the maximum over theta_T and t). Euler's method (32) is
+        stable below 2 (:data:`rpam.EULER_STABILITY_LIMIT`); at or beyond it ``success`` is
+        False and ``message`` says so. None for the other methods.
     """
 
     model: str
@@ -113,6 +120,7 @@ class Result:
     stats: Any
     equations: str
     version: str = field(default="")
+    euler_stability: float | None = None
 
     def __post_init__(self):
         for f in fields(self):
@@ -134,9 +142,14 @@ class Result:
         return ~np.ma.getmaskarray(self.theta_T)
 
     @property
+    def euler_stable(self) -> bool:
+        """False when an Euler run's step is at or beyond Euler's stability limit."""
+        return self.euler_stability is None or self.euler_stability < EULER_STABILITY_LIMIT
+
+    @property
     def success(self) -> bool:
-        """True when every sample holds a real solution."""
-        return bool(self.valid.all())
+        """True when every sample holds a real solution, by a stable step where Euler ran."""
+        return bool(self.valid.all()) and self.euler_stable
 
     def command(self) -> str:
         """The ``rpam solve`` command line that regenerates this result."""
@@ -165,6 +178,8 @@ class Result:
         meta.append(("method", self.method))
         if self.method == "euler":
             meta.append(("dt_s", _r(st.dt)))
+            if self.euler_stability is not None:
+                meta.append(("euler_stability", _r(self.euler_stability)))
         elif st is not None and st.rtol is not None:
             meta.append(("rtol", _r(st.rtol)))
             meta.append(("atol_rad", _r(st.atol)))
@@ -315,7 +330,7 @@ class BatchResult:
         buf = io.StringIO()
         first = self.results[0]
         for k, v in first.metadata():
-            if k in ("command", "message", "nfev") or k == lead_key:
+            if k in ("command", "message", "nfev", "euler_stability") or k == lead_key:
                 continue
             buf.write(f"# {k}: {v}\n")
         buf.write(f"# varied: {lead_key}\n")

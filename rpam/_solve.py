@@ -55,7 +55,7 @@ def solve(
         A name of :data:`rpam.MODELS`: ``coaxial``, ``double-shearing``,
         ``revised-double-shearing``, ``free-rotating``, ``cosserat``.
     phi : float
-        Angle of internal friction [deg]: 0 < phi <= 90 (0 <= phi for the band and
+        Angle of internal friction [deg]: 1e-6 <= phi <= 90 (0 <= phi for the band and
         Cosserat-type models); not used by ``coaxial``.
     h : float, optional
         Parameter of ``revised-double-shearing`` [-], 0 <= h <= 1000, or exactly -1,
@@ -153,6 +153,16 @@ def _flow_samples(fl, t):
             while len(_samples) > FLOW_SAMPLES_KEPT:
                 _samples.popitem(last=False)
     return out
+
+
+def euler_unstable_message(ratio, dt):
+    """The one-line message of an Euler run beyond Euler's stability limit."""
+    lim = V.EULER_STABILITY_LIMIT
+    return (
+        f"Euler beyond its stability limit: dt x max|df/dtheta_T| = {ratio:.3g} >= {lim:g} "
+        f"(f = dtheta_T/dt), so the samples do not approximate the solution: use "
+        f"dt < {dt * lim / ratio:.3g} s or method='adaptive'"
+    )
 
 
 def solve_batch(
@@ -267,8 +277,10 @@ def solve_batch(
             )
     if spec.integrated and method == "adaptive":
         c = np.abs(_shearing_coefficient(np.radians(phi_f), h_f))
+        # finite for every accepted input (phi >= PHI_MIN keeps c finite); `not <=` refuses
+        # a NaN all the same, should a future input make one
         work = (fl.rate_scale() * (4.0 * c.max() + 1.0) + fl.forcing_rate()) * t_end
-        if work > V.MAX_ADAPTIVE_WORK:
+        if not work <= V.MAX_ADAPTIVE_WORK:
             raise V.ParameterError(
                 "t_end",
                 t_end,
@@ -279,6 +291,11 @@ def solve_batch(
     # --- solve --------------------------------------------------------------------------
     if spec.integrated:
         coef = _shearing_coefficient(np.radians(phi_f), h_f)
+        stability = None
+        if method == "euler":
+            # df/dtheta_T = 2 c (D_alpha cos 2 theta_T + D_beta sin 2 theta_T): at most
+            # 2 |c| times the strain-rate circle's radius
+            stability = dt * 2.0 * np.abs(coef) * fl.deviator_radius_max()
         t, theta, stats = integrate(
             fl, coef, np.radians(th0_f), t_end=t_end,
             n_points=n_points if (n_points or method == "euler") else 2001, method=method, dt=dt,
@@ -310,8 +327,13 @@ def solve_batch(
         }
         lower = upper = None
         message = "ok"
+        ratio = None
         if spec.kind == "rate":
             theta_T = np.ma.MaskedArray(np.degrees(theta[k]), mask=np.zeros(t.size, bool))
+            if stability is not None:
+                ratio = float(stability[k])
+                if not ratio < V.EULER_STABILITY_LIMIT:
+                    message = euler_unstable_message(ratio, dt)
         elif spec.kind == "coaxial":
             theta_T = np.ma.MaskedArray(theta_D.copy(), mask=np.zeros(t.size, bool))
         elif spec.kind == "band":
@@ -332,7 +354,7 @@ def solve_batch(
                 model=spec.name, flow=flow, method=method, params=p, t=t, theta_D=theta_D,
                 theta_E=theta_E, E_alpha=Ea, E_beta=Eb, D_alpha=Da, D_beta=Db, theta_T=theta_T,
                 i=i, theta_T_lower=lower, theta_T_upper=upper, message=message, stats=stats,
-                equations=eqs, version=__version__,
+                equations=eqs, version=__version__, euler_stability=ratio,
             )
         )
     return BatchResult(tuple(results))

@@ -8,7 +8,7 @@ import numbers
 
 import numpy as np
 
-__all__ = ["ParameterError", "LIMITS"]
+__all__ = ["ParameterError", "LIMITS", "PHI_MIN", "EULER_STABILITY_LIMIT"]
 
 
 class ParameterError(ValueError):
@@ -34,10 +34,17 @@ class ParameterError(ValueError):
         super().__init__(msg)
 
 
+#: Smallest angle of friction of the rate models [deg]. Their coefficient 1 / (2 sin phi)
+#: (eqs 18b, 26b) is then at most 2.9e7, so that every rate, the work bound of an adaptive
+#: solve and every Euler angle stay finite for all inputs that the other limits accept (a
+#: subnormal phi made 1 / sin phi infinite: issue 12). No granular material comes near it;
+#: the limit phi -> 0 of eq (33) is still approached as closely as a solve can resolve.
+PHI_MIN = 1.0e-6
+
 # (low, high, low inclusive, high inclusive, unit). These bounds keep every solve finite
 # and its work bounded; see the README for why each is where it is.
 LIMITS = {
-    "phi": (0.0, 90.0, False, True, "deg"),
+    "phi": (PHI_MIN, 90.0, True, True, "deg"),
     "phi_band": (0.0, 90.0, True, True, "deg"),
     "h": (0.0, 1000.0, True, True, ""),
     "theta0": (-3600.0, 3600.0, True, True, "deg"),
@@ -54,6 +61,10 @@ MAX_EULER_STEPS = 100_000_000
 #: Largest (rate scale x duration) an adaptive solve takes on; beyond it the
 #: solution turns by thousands of radians and an explicit solver would hang.
 MAX_ADAPTIVE_WORK = 2.0e4
+#: Euler's method (32) is stable for a locally linear problem only while dt x max|df/dtheta_T|
+#: stays below this (|1 + dt lambda| <= 1 for real lambda < 0); beyond it the steps do not
+#: approximate the solution, and a Result says so (``success`` False, the message why).
+EULER_STABILITY_LIMIT = 2.0
 #: Largest batch (number of parameter sets) of one call.
 MAX_BATCH = 100_000
 #: Largest number of samples of one call, all sets together (n_sets x n_points).

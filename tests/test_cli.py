@@ -28,7 +28,7 @@ def test_acceptance_bad_phi_exits_2_with_one_line():
     p = run("solve", "double-shearing", "--phi", "-5")
     assert p.returncode == 2 and p.stdout == ""
     lines = p.stderr.strip().splitlines()
-    assert len(lines) == 1 and "phi" in lines[0] and "0 < phi <= 90" in lines[0]
+    assert len(lines) == 1 and "phi" in lines[0] and "1e-06 <= phi <= 90" in lines[0]
 
 
 @pytest.mark.parametrize("args,name", [

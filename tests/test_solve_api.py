@@ -66,7 +66,7 @@ def test_every_validation_rule_names_the_parameter(kw, name):
 
 
 def test_error_message_names_value_and_range():
-    with pytest.raises(ParameterError, match=r"^phi = -5 is not allowed: 0 < phi <= 90 \[deg\]$"):
+    with pytest.raises(ParameterError, match=r"^phi = -5 is not allowed: 1e-06 <= phi <= 90 \[deg\]$"):
         rpam.solve("double-shearing", phi=-5)
     with pytest.raises(ParameterError, match=r"or exactly -1"):
         rpam.solve("revised-double-shearing", phi=35, h=-2)
