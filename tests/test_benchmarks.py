@@ -11,12 +11,17 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.fixture(scope="module")
-def soak():
-    spec = importlib.util.spec_from_file_location("rpam_bench_soak", ROOT / "benchmarks" / "soak.py")
+def _bench(name):
+    """benchmarks/<name>.py as a module (the scripts are not a package)."""
+    spec = importlib.util.spec_from_file_location(f"rpam_bench_{name}", ROOT / "benchmarks" / f"{name}.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
+
+
+@pytest.fixture(scope="module")
+def soak():
+    return _bench("soak")
 
 
 def test_soak_slope_is_the_least_squares_growth_per_100_sessions(soak):
@@ -35,3 +40,28 @@ def test_soak_slope_is_the_least_squares_growth_per_100_sessions(soak):
 def test_soak_reads_the_servers_allocator_from_its_process(soak):
     assert soak.allocator(os.getpid()) == os.environ.get("PYTHONMALLOC", "pymalloc")
     assert soak.allocator(2 ** 22 + 12345) == "unknown"  # no such process
+
+
+@pytest.fixture(scope="module")
+def fuzz():
+    return _bench("fuzz")
+
+
+def test_fuzz_hunt_replays_a_seed_and_reports_a_failure(fuzz, monkeypatch):
+    """benchmarks/fuzz.py: one seed gives the same cases twice (what --seed and
+    RPAM_FUZZ_SEED promise), and a property that fails is reported with its seed."""
+    seed, counts, _, failures = fuzz.run_seed(912758730, 0.01)
+    assert seed == 912758730 and not failures
+    assert sum(counts.values()) == 60 + 20 + 20
+    assert fuzz.run_seed(912758730, 0.01)[1] == counts
+    from tests import _fuzz
+
+    def broken(case, count=None):
+        raise AssertionError("planted")
+
+    monkeypatch.setattr(_fuzz, "prop_cli", broken)
+    _, _, _, failures = fuzz.run_seed(1, 0.01)
+    assert [name for name, _ in failures] == ["cli"] and "planted" in failures[0][1]
+    assert "Falsifying example" in failures[0][1]
+    assert fuzz.fmt_counts({"solve returned": 3, "solve refused": 1}) == (
+        "solve 3 returned / 1 refused, batch 0 returned / 0 refused, cli 0 returned / 0 refused")

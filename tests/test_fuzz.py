@@ -1,207 +1,147 @@
-"""Property-based fuzzing of solve, solve_batch, the CSV writer and the CLI (Hypothesis).
+"""Property-based fuzzing of solve, solve_batch, the CSV writer and the CLI (Hypothesis),
+deterministic: one fixed seed, no example database, so the same commit passes or fails the
+same way every time. The properties are in tests/_fuzz.py; benchmarks/fuzz.py runs them
+with random seeds for as long as asked (the hunt for new failures happens there, not in
+CI). A failure either finds becomes a named regression test below.
 
-Every generated case either returns finite arrays where the model is defined (masked
-samples only for the Cosserat-type model, where (34b) has no real solution) or raises
-ParameterError naming a parameter; never another exception, a silent NaN, or output over
-the caps. The seed is printed in the test summary (replay: RPAM_FUZZ_SEED=<seed>), with
-the counts of returned and refused cases. RPAM_FUZZ_EXAMPLES scales the number of cases.
+RPAM_FUZZ_SEED replays another seed (one that benchmarks/fuzz.py printed);
+RPAM_FUZZ_EXAMPLES scales the number of cases. The seed and the counts of returned and
+refused cases are printed in the test summary.
 """
 
 import io
+import math
 import os
-import random
 from contextlib import redirect_stderr, redirect_stdout
 
 import numpy as np
-from hypothesis import HealthCheck, given, seed, settings
-from hypothesis import strategies as st
+import pytest
 
 import rpam
-from rpam import ParameterError
 from rpam._cli import main
 
-from . import _stats
+from . import _fuzz, _stats
 
-SEED = int(os.environ.get("RPAM_FUZZ_SEED", random.SystemRandom().randrange(2**32)))
+#: The suite's seed (any fixed number; changing it is a change of the test like any other).
+FIXED_SEED = 20261215
+SEED = int(os.environ.get("RPAM_FUZZ_SEED", FIXED_SEED))
 SCALE = float(os.environ.get("RPAM_FUZZ_EXAMPLES", "1"))
 _stats.FUZZ["seed"] = SEED
-
-SPECIAL = [0, 0.0, -0.0, -1, 1, -1.0, 1e-300, 5e-324, -5e-324, 1e300, -1e300, 1e18,
-           float("nan"), float("inf"), -float("inf"), 10**400, True, "35", "", None, [1, 2]]
-
-
-def around(lo, hi):
-    """Values inside a range, at its edges and just beyond, and specials."""
-    eps = max(abs(lo), abs(hi), 1.0) * 1e-12
-    return st.one_of(
-        st.floats(lo, hi),
-        st.sampled_from([lo, hi, lo - eps, hi + eps, lo + eps, hi - eps, -hi, 2 * hi]),
-        st.sampled_from(SPECIAL),
-        st.floats(allow_nan=True, allow_infinity=True),
-    )
-
-
-MODELS = list(rpam.MODELS) + ["bogus"]
-small_time = st.one_of(st.floats(0.01, 30.0), st.sampled_from([1e-9, 1e5, 1e6, 0.0, -1.0]),
-                       st.sampled_from(SPECIAL))
-n_points = st.one_of(st.none(), st.integers(2, 300), st.sampled_from([0, 1, 200_001, 200_002, 10**9]),
-                     st.sampled_from([2.0, 2.5, float("nan"), "10", True]))
-
-
-VALID = {
-    "phi": st.floats(0.5, 90.0), "h": st.one_of(st.floats(0.0, 50.0), st.just(-1.0)),
-    "theta0": st.floats(-3600.0, 3600.0), "A": st.floats(1e-3, 2.0), "omega": st.floats(-3.0, 3.0),
-    "gamma_dot": st.floats(-5.0, 5.0), "t_end": st.floats(0.05, 30.0),
-}
-WILD = {
-    "phi": around(0.0, 90.0), "h": around(0.0, 1000.0), "theta0": around(-3600.0, 3600.0),
-    "A": around(0.0, 100.0), "omega": around(-100.0, 100.0), "gamma_dot": around(-100.0, 100.0),
-    "t_end": small_time,
-}
-
-
-@st.composite
-def cases(draw):
-    """Half the cases valid in every field; the others wild in one field or in all."""
-    model = draw(st.sampled_from(MODELS))
-    flow = draw(st.sampled_from(["rpam", "rpam", "simple-shear", "nope"]))
-    method = draw(st.sampled_from(["adaptive", "adaptive", "euler", "rk4"]))
-    mode = draw(st.sampled_from(["valid", "valid", "one", "all"]))
-    wild = draw(st.sampled_from(list(WILD))) if mode == "one" else None
-
-    def value(name):
-        use_wild = mode == "all" or name == wild
-        return draw(WILD[name] if use_wild else VALID[name])
-
-    kw = dict(flow=flow, method=method)
-    kw["phi"] = value("phi") if model != "coaxial" or mode != "valid" else None
-    kw["h"] = value("h") if model == "revised-double-shearing" or mode == "all" else None
-    kw["theta0"] = value("theta0")
-    if flow == "simple-shear":
-        kw["gamma_dot"] = value("gamma_dot")
-        if mode == "all":
-            kw["A"] = value("A")
-    else:
-        kw["A"] = value("A") if draw(st.booleans()) else None
-        kw["omega"] = value("omega") if draw(st.booleans()) else None
-    kw["t_end"] = value("t_end")
-    kw["n_points"] = draw(st.one_of(st.none(), st.integers(2, 300))) if mode != "all" else draw(n_points)
-    if method == "euler":
-        t = kw["t_end"] if isinstance(kw["t_end"], float) and kw["t_end"] > 0 else 1.0
-        valid_dt = st.integers(1, 20_000).map(lambda k: t / k)
-        kw["dt"] = draw(valid_dt if mode == "valid" else st.one_of(valid_dt, around(0.0, 10.0)))
-        if kw["n_points"] is not None and mode == "valid":
-            kw["n_points"] = None
-    return model, kw
-
-
-def check_result(r, model, kw):
-    n = r.t.size
-    if isinstance(kw.get("n_points"), int) and not isinstance(kw["n_points"], bool):
-        assert n == kw["n_points"]
-    assert 2 <= n <= 200_001
-    for name in ("t", "theta_D", "theta_E", "E_alpha", "E_beta", "D_alpha", "D_beta"):
-        a = getattr(r, name)
-        assert a.shape == (n,) and np.isfinite(a).all(), name
-    if r.is_band:
-        assert model == "free-rotating"
-        assert np.isfinite(r.theta_T_lower).all() and np.isfinite(r.theta_T_upper).all()
-        return
-    mask = np.ma.getmaskarray(r.theta_T)
-    if model != "cosserat":
-        assert not mask.any()
-    else:
-        assert mask.any() == (not r.success) and (r.success or "no real solution" in r.message)
-    assert np.isfinite(r.theta_T.data[~mask]).all() and np.isfinite(r.i.data[~mask]).all()
-    np.testing.assert_allclose(r.i.data[~mask], (r.theta_D - r.theta_T.data)[~mask], rtol=0, atol=1e-9)
 
 
 def _count(key):
     _stats.FUZZ[key] = _stats.FUZZ.get(key, 0) + 1
 
 
-FUZZ_SETTINGS = dict(deadline=None, database=None, suppress_health_check=list(HealthCheck))
+_TESTS = _fuzz.hypothesis_tests(SEED, SCALE, _count)
+test_fuzz_solve = _TESTS["solve"]
+test_fuzz_batch_and_csv = _TESTS["batch"]
+test_fuzz_cli = _TESTS["cli"]
 
 
-@seed(SEED)
-@settings(max_examples=int(6000 * SCALE), **FUZZ_SETTINGS)
-@given(cases())
-def test_fuzz_solve(case):
-    model, kw = case
-    try:
-        r = rpam.solve(model, **kw)
-    except ParameterError as exc:
-        assert exc.name and str(exc).startswith(f"{exc.name} = ") and "\n" not in str(exc)
-        _count("solve refused")
-        return
-    check_result(r, model, kw)
-    _count("solve returned")
+# --- failures the fuzz found, as named regression tests ---------------------------------
+# Issue 12, seed 912758730. A subnormal phi made the coefficient 1 / (2 sin phi) infinite;
+# under simple shear at gamma_dot = 0 the adaptive work bound was then inf x 0 = NaN, which
+# refused nothing, and the integrator ran out of steps (a RuntimeError traceback).
+SUBNORMAL_CLI = ["solve", "double-shearing", "--flow", "simple-shear", "--method", "adaptive",
+                 "--phi", "2.2250738585e-313", "--gamma-dot", "0", "--t-end", "1"]
 
 
-@seed(SEED + 1)
-@settings(max_examples=int(2000 * SCALE), **FUZZ_SETTINGS)
-@given(cases(), st.data())
-def test_fuzz_batch_and_csv(case, data):
-    model, kw = case
-    tame = data.draw(st.booleans())
-    phis = data.draw(st.lists(VALID["phi"] if tame else around(0.0, 90.0), min_size=1, max_size=6))
-    theta0s = data.draw(st.lists(VALID["theta0"] if tame else around(-3600.0, 3600.0),
-                                 min_size=1, max_size=6))
-    kw = dict(kw, phi=np.array(phis, dtype=object).reshape(-1, 1) if model != "coaxial" else None,
-              theta0=theta0s)
-    if isinstance(kw.get("h"), float) and model == "revised-double-shearing":
-        kw["h"] = [kw["h"], 2.0]  # broadcasts only when there is one theta0: both outcomes arise
-    try:
-        b = rpam.solve_batch(model, **kw)
-    except ParameterError as exc:
-        assert exc.name and "\n" not in str(exc)
-        _count("batch refused")
-        return
-    except ValueError as exc:  # shapes that do not broadcast
-        assert "broadcast" in str(exc)
-        _count("batch refused")
-        return
-    for r in b:
-        check_result(r, model, {})
-    text = b.to_csv(vary="theta0") if len(b) > 1 else b[0].to_csv()
-    assert len(text) < 400 * len(b) * b[0].t.size + 10_000  # bounded output
-    meta, cols = rpam.read_csv(text)
-    assert meta["model"] == model
-    first = b[0].columns()
-    k = b[0].t.size
-    for name, arr in first.items():
-        got = np.ma.getdata(cols[name])[:k]
-        ok = ~np.ma.getmaskarray(arr)
-        assert np.array_equal(got[ok], np.ma.getdata(arr)[ok])
-    _count("batch returned")
-
-
-FLAGS = {"phi": "--phi", "h": "--h", "theta0": "--theta0", "A": "--A", "omega": "--omega",
-         "gamma_dot": "--gamma-dot", "t_end": "--t-end", "n_points": "--n-points", "dt": "--dt"}
-
-
-@seed(SEED + 2)
-@settings(max_examples=int(2000 * SCALE), **FUZZ_SETTINGS)
-@given(cases())
-def test_fuzz_cli(case):
-    model, kw = case
-    argv = ["solve", model, "--flow", kw.pop("flow"), "--method", kw.pop("method")]
-    for k, v in kw.items():
-        if v is not None and not isinstance(v, list):
-            argv += [FLAGS[k], str(v)]
+def _run_cli(argv):
     out, err = io.StringIO(), io.StringIO()
     with redirect_stdout(out), redirect_stderr(err):
-        try:
-            code = main(argv)
-        except SystemExit as exc:  # argparse: unknown choice or not a number
-            code = exc.code
-    lines = err.getvalue().strip().splitlines()
-    if code == 0:
-        meta, cols = rpam.read_csv(out.getvalue())
-        assert meta["model"] == model and np.isfinite(cols["t_s"]).all()
-        assert all(ln.startswith("rpam: note:") for ln in lines)
-        _count("cli returned")
-    else:
-        assert code == 2 and out.getvalue() == ""
-        assert len(lines) == 1 and lines[0].startswith("rpam: error:"), lines
-        _count("cli refused")
+        code = main(argv)
+    return code, out.getvalue(), err.getvalue().strip().splitlines()
+
+
+def test_regression_subnormal_phi_simple_shear_at_rest_cli():
+    code, out, lines = _run_cli(SUBNORMAL_CLI)
+    assert code == 2 and out == ""
+    assert lines == ["rpam: error: phi = 2.2250738585e-313 is not allowed: 1e-06 <= phi <= 90 [deg]"]
+
+
+def test_regression_subnormal_phi_simple_shear_at_rest_api():
+    with pytest.raises(rpam.ParameterError) as e:
+        rpam.solve("double-shearing", flow="simple-shear", gamma_dot=0, phi=2.2250738585e-313, t_end=1)
+    assert e.value.name == "phi" and e.value.allowed == "1e-06 <= phi <= 90 [deg]"
+
+
+# Issue 12: batched over phi = [5e-324], Euler returned -inf in theta_T with success True.
+def test_regression_subnormal_phi_euler_batch():
+    with pytest.raises(rpam.ParameterError) as e:
+        rpam.solve_batch("double-shearing", phi=[5e-324], theta0=0, t_end=1, method="euler", dt=1)
+    assert e.value.name == "phi" and e.value.value == 5e-324
+
+
+@pytest.mark.parametrize("model,extra", [("double-shearing", {}), ("revised-double-shearing", {"h": 1000})])
+@pytest.mark.parametrize("flow", ["rpam", "simple-shear"])
+def test_the_smallest_phi_keeps_every_solve_finite(model, extra, flow):
+    """At phi = PHI_MIN with the largest rates: the work bound is finite (it refuses the
+    adaptive solve, naming t_end) and the longest Euler run returns finite angles."""
+    rates = dict(A=100.0, omega=100.0) if flow == "rpam" else dict(gamma_dot=100.0)
+    kw = dict(model=model, phi=rpam.PHI_MIN, flow=flow, **rates, **extra)
+    with pytest.raises(rpam.ParameterError) as e:
+        rpam.solve(**kw, t_end=1.0)
+    assert e.value.name == "t_end" and "e+" in str(e.value).split("(here ")[1]
+    r = rpam.solve(**kw, t_end=1e5, method="euler", dt=10.0, n_points=2)
+    assert np.isfinite(r.theta_T.data).all() and not r.success and r.euler_stability > 1e10
+    at_rest = rpam.solve(model, phi=rpam.PHI_MIN, flow="simple-shear", gamma_dot=0.0, t_end=1e5, **extra)
+    assert at_rest.success and np.all(at_rest.theta_T == 45.0)
+
+
+def test_smallest_phi_is_just_inside_and_just_below_is_refused():
+    assert rpam.solve("double-shearing", phi=rpam.PHI_MIN, t_end=1e-3).success
+    with pytest.raises(rpam.ParameterError, match=r"^phi = 9\.9e-07 is not allowed"):
+        rpam.solve("double-shearing", phi=0.99e-6, t_end=1e-3)
+
+
+# --- Euler's stability limit (issue 12) -------------------------------------------------
+def test_euler_beyond_its_stability_limit_says_so():
+    """phi = 1, theta0 = 0, t_end = dt = 1: one step of 2A dt / sin phi = 14.4 (the issue's
+    case, which returned theta_T = -419.75 deg silently)."""
+    r = rpam.solve("double-shearing", phi=1, theta0=0, t_end=1, method="euler", dt=1)
+    expected = 2 * rpam.DEFAULTS["A"] * 1.0 / math.sin(math.radians(1.0))
+    assert r.euler_stability == pytest.approx(expected, rel=1e-12) and expected == pytest.approx(14.4, abs=0.01)
+    assert not r.success and not r.euler_stable
+    assert r.message.startswith("Euler beyond its stability limit: dt x max|df/dtheta_T| = 14.4 >= 2")
+    assert "use dt < 0.139 s or method='adaptive'" in r.message
+    meta, _ = rpam.read_csv(r.to_csv())
+    assert float(meta["euler_stability"]) == r.euler_stability and meta["message"] == r.message
+
+
+@pytest.mark.parametrize("model,h", [("double-shearing", None), ("revised-double-shearing", 2.0)])
+def test_euler_stability_limit_both_sides(model, h):
+    """dt chosen for dt x max|df/dtheta_T| = 1.9 and 2.1: stable, then not."""
+    A, phi = rpam.DEFAULTS["A"], 35.0
+    L = 2 * A * (1.0 if h is None else h) / math.sin(math.radians(phi))
+    for ratio, ok in ((1.9, True), (2.1, False)):
+        dt = ratio / L
+        r = rpam.solve(model, phi=phi, h=h, t_end=200 * dt, method="euler", dt=dt)
+        assert r.euler_stability == pytest.approx(ratio, rel=1e-12)
+        assert r.success is ok and (r.message == "ok") is ok
+
+
+def test_euler_at_the_papers_steps_is_far_inside_the_limit():
+    """Table 1's largest step, 0.02 s (the smaller ones are further inside)."""
+    r = rpam.solve("double-shearing", phi=35, A=0.02 * math.pi, omega=0.1 * math.pi, t_end=3,
+                   method="euler", dt=2e-2)
+    assert r.success and r.euler_stability == pytest.approx(0.00438, abs=1e-5)
+
+
+def test_euler_stability_in_a_batch_is_per_set():
+    b = rpam.solve_batch("double-shearing", phi=[1.0, 35.0], t_end=1, method="euler", dt=0.5)
+    assert [r.success for r in b] == [False, True]
+    text = b.to_csv()
+    assert "# euler_stability" not in text  # differs per curve: in each curve's message
+    assert "phi_deg=1.0; message: Euler beyond its stability limit" in text
+
+
+def test_cli_prints_one_warning_line_beyond_the_limit(tmp_path):
+    out = tmp_path / "r.csv"
+    code, stdout, lines = _run_cli(["solve", "double-shearing", "--phi", "1", "--theta0", "0",
+                                    "--t-end", "1", "--method", "euler", "--dt", "1", "-o", str(out)])
+    assert code == 0 and stdout == "" and out.exists()
+    assert len(lines) == 1 and lines[0].startswith("rpam: warning: Euler beyond its stability limit")
+    code, _, lines = _run_cli(["solve", "double-shearing", "--phi", "35", "--t-end", "1",
+                               "--method", "euler", "--dt", "1e-3", "-o", str(out)])
+    assert code == 0 and lines == []

@@ -33,7 +33,8 @@ def test_slider_move_changes_the_plotted_data(page, server, artifacts):
     handle.focus()
     handle.press("ArrowLeft")
     wait_changed(page, "theta-double-shearing", before)
-    page.wait_for_function("() => !location.search.includes('phi=35.0')")
+    # the link is written once the page is up: wait for one that holds phi, and not 35
+    page.wait_for_function("() => location.search.includes('phi=') && !location.search.includes('phi=35.0')")
     phi = float(url_params(page)["phi"])
     assert phi == pytest.approx(34.5, abs=1e-9)
     assert widget_value(page, "rpam-phi") == pytest.approx(phi, abs=1e-9)
