@@ -18,7 +18,7 @@ sys.path.insert(0, str(APP))
 
 pytest.importorskip("panel")
 from rpam_explorer import Explorer, query  # noqa: E402
-from rpam_explorer.explorer import PRESET_NAMES  # noqa: E402
+from rpam_explorer.curves import PRESET_NAMES  # noqa: E402
 from rpam_explorer.plots import MODEL_ORDER  # noqa: E402
 
 
@@ -33,8 +33,8 @@ def ys(ex, model, k=0, plot="theta"):
 
 
 def test_defaults_are_the_papers_section_4(ex):
-    assert ex.phi == 35.0 and ex.h == 2.0 and ex.theta0 == 45.0 and ex.t_end == 20.0
-    assert ex.A == pytest.approx(0.04 * math.pi) and ex.omega == pytest.approx(0.1 * math.pi)
+    assert ex.state.phi == 35.0 and ex.state.h == 2.0 and ex.state.theta0 == 45.0 and ex.state.t_end == 20.0
+    assert ex.state.A == pytest.approx(0.04 * math.pi) and ex.state.omega == pytest.approx(0.1 * math.pi)
     assert set(ex.view.curves) == set(MODEL_ORDER)
 
 
@@ -64,7 +64,7 @@ def test_a_change_is_one_solve_updating_every_plot_in_place(ex, monkeypatch):
     calls = []
     real = rpam.explore
     monkeypatch.setattr(rpam, "explore", lambda *a, **k: calls.append(1) or real(*a, **k))
-    ex.phi = 30.0
+    ex.state.phi = 30.0
     assert len(calls) == 1
     assert ex.figures.sources() == sources  # same objects, new data
     assert (ex.figures.strain, ex.figures.theta, ex.figures.dev) == figs
@@ -75,30 +75,30 @@ def test_a_change_is_one_solve_updating_every_plot_in_place(ex, monkeypatch):
 
 def test_invalid_entry_shows_the_solvers_message_and_keeps_the_plot(ex):
     before = ys(ex, "double-shearing").copy()
-    ex.phi = 95.0
+    ex.state.phi = 95.0
     with pytest.raises(rpam.ParameterError) as e:
         rpam.solve("double-shearing", phi=95.0)
-    assert ex._messages["phi"].visible and ex._messages["phi"].object == str(e.value)
+    assert ex.controls.messages["phi"].visible and ex.controls.messages["phi"].object == str(e.value)
     assert np.array_equal(ys(ex, "double-shearing"), before)
-    ex.phi = 30.0
-    assert not ex._messages["phi"].visible
-    ex.h = -3.0
-    assert ex._messages["h"].visible and "h = -3.0" in ex._messages["h"].object
-    ex.h = 2.0
-    ex.family = "theta0"
-    ex.family_values = "0, banana"
-    assert ex._messages["values"].visible and "banana" in ex._messages["values"].object
-    ex.family_values = "0, 4000"
-    assert "theta0" in ex._messages["values"].object
+    ex.state.phi = 30.0
+    assert not ex.controls.messages["phi"].visible
+    ex.state.h = -3.0
+    assert ex.controls.messages["h"].visible and "h = -3.0" in ex.controls.messages["h"].object
+    ex.state.h = 2.0
+    ex.state.family = "theta0"
+    ex.state.family_values = "0, banana"
+    assert ex.controls.messages["values"].visible and "banana" in ex.controls.messages["values"].object
+    ex.state.family_values = "0, 4000"
+    assert "theta0" in ex.controls.messages["values"].object
 
 
 def test_csv_is_the_solvers_text(ex):
-    ex.param.update(phi=28.0, theta0=10.0)
+    ex.state.param.update(phi=28.0, theta0=10.0)
     assert ex.csv_text("double-shearing") == rpam.solve("double-shearing", phi=28.0, theta0=10.0).to_csv()
     assert ex.csv_text("revised-double-shearing") == rpam.solve(
         "revised-double-shearing", phi=28.0, h=2.0, theta0=10.0).to_csv()
-    ex.family = "theta0"
-    ex.family_values = "0, 45, 90"
+    ex.state.family = "theta0"
+    ex.state.family_values = "0, 45, 90"
     text = ex.csv_text("double-shearing")
     assert text == rpam.solve_batch("double-shearing", phi=28.0, theta0=[0.0, 45.0, 90.0]).to_csv(vary="theta0")
     meta, cols = rpam.read_csv(text)
@@ -108,13 +108,13 @@ def test_csv_is_the_solvers_text(ex):
 
 
 def test_euler_and_rotation_duration(ex):
-    ex.param.update(method="euler", dt=2e-4)
+    ex.state.param.update(method="euler", dt=2e-4)
     r = ex.view.result("double-shearing")
     assert r.method == "euler" and r.stats.dt == 2e-4
     assert ex.csv_text("double-shearing") == rpam.solve(
         "double-shearing", phi=35.0, method="euler", dt=2e-4).to_csv()
-    ex.param.update(method="adaptive", duration="rotation", rotation=720.0)
-    assert ex.view.params["t_end"] == rpam.t_end_for_rotation(720.0, ex.omega)
+    ex.state.param.update(method="adaptive", duration="rotation", rotation=720.0)
+    assert ex.view.params["t_end"] == rpam.t_end_for_rotation(720.0, ex.state.omega)
     assert float(rpam.rotation_of(ex.view.flow)[-1]) == pytest.approx(720.0)
 
 
@@ -122,27 +122,27 @@ def test_euler_and_rotation_duration(ex):
 def test_presets_set_what_they_claim(ex, name):
     p = rpam.get_preset(name)
     assert ex.apply_preset(name)
-    assert set(ex.models) == set(p["models"])
+    assert set(ex.state.models) == set(p["models"])
     for key in ("phi", "h", "theta0", "A", "omega", "t_end"):
         if key in p:
-            assert getattr(ex, key) == pytest.approx(p[key]), key
+            assert getattr(ex.state, key) == pytest.approx(p[key]), key
     if "family" in p:
-        assert ex.family == p["family"]
+        assert ex.state.family == p["family"]
         assert list(ex.view.values) == list(p["values"])
         for m in p["models"]:
             if rpam.depends_on(m, p["family"]):
                 assert [r.params[p["family"]] for r in ex.view.curves[m]] == list(p["values"])
     else:
-        assert ex.family == "none"
-    assert p["caption"] in ex._caption.object
-    assert f"see REPRODUCTION.md §{p['section']}" in ex._caption.object.replace("`", "")
+        assert ex.state.family == "none"
+    assert p["caption"] in ex.curves.caption.object
+    assert f"see REPRODUCTION.md §{p['section']}" in ex.curves.caption.object.replace("`", "")
 
 
 def test_readout_is_window_mean_i(ex):
-    ex.param.update(window_lo=120.0, window_hi=300.0)
+    ex.state.param.update(window_lo=120.0, window_hi=300.0)
     r = rpam.solve("revised-double-shearing", phi=35.0, h=2.0)
     mean = rpam.window_mean_i(r, (120.0, 300.0))
-    assert f"{mean:.4f}°" in ex._readout.object
+    assert f"{mean:.4f}°" in ex.curves.readout.object
 
 
 def _text_of(html_text):
@@ -166,8 +166,8 @@ def _text_of(html_text):
 def test_readout_lists_every_average_as_escaped_html(ex):
     """The readout is HTML written by the app (not Markdown rendered on the server): one
     item per curve; text with < > & in it arrives as text."""
-    ex.param.update(phi=40.0, window_lo=120.0, window_hi=300.0)
-    lines = _text_of(ex._readout.object)
+    ex.state.param.update(phi=40.0, window_lo=120.0, window_hi=300.0)
+    lines = _text_of(ex.curves.readout.object)
     assert lines[0] == "Averaged i over 120°–300° of rotation (rpam.window_mean_i)"
     for m, rows in ex.view.mean_i.items():
         for _, mean, msg in rows:
@@ -176,27 +176,27 @@ def test_readout_lists_every_average_as_escaped_html(ex):
                 assert f"{title}: ⟨i⟩ = {mean:.4f}°" in lines
             elif m != "free-rotating":
                 assert f"{title}: no average — {msg}" in lines
-    from rpam_explorer.explorer import _paragraph
+    from rpam_explorer.curves import paragraph as _paragraph
 
     assert _text_of(_paragraph("|2 sin φ cos 2ωt| > 1 & <b>")) == ["|2 sin φ cos 2ωt| > 1 & <b>"]
-    status = _text_of(ex._status.object)
+    status = _text_of(ex.curves.status.object)
     assert status == [f"Solved: t_end = 20 s, {len(MODEL_ORDER)} curve(s), total rotation of θ_D 360°."]
-    assert _text_of(ex._cursor_readout.object)[0].startswith("t = 0 s, θ_D = 45°")
+    assert _text_of(ex.curves.cursor_readout.object)[0].startswith("t = 0 s, θ_D = 45°")
 
 
 def test_a_change_sets_no_message_pane_that_stays_the_same(ex):
     """Each change used to set all 15 message panes; now only those whose text changes."""
     sets = []
-    for pane in ex._messages.values():
+    for pane in ex.controls.messages.values():
         pane.param.watch(lambda *es: sets.extend(e.name for e in es), ["object", "visible"],
                          onlychanged=False)
     for phi in (20.0, 25.5, 31.0):
-        ex.phi = phi
+        ex.state.phi = phi
     assert sets == []
-    ex.A = 0.0  # out of range: its message appears, and goes when the value is good again
-    assert ex._messages["A"].visible and "A" in ex._messages["A"].object
-    ex.A = 0.1
-    assert not ex._messages["A"].visible and ex._messages["A"].object == ""
+    ex.state.A = 0.0  # out of range: its message appears, and goes when the value is good again
+    assert ex.controls.messages["A"].visible and "A" in ex.controls.messages["A"].object
+    ex.state.A = 0.1
+    assert not ex.controls.messages["A"].visible and ex.controls.messages["A"].object == ""
     assert sorted(sets) == ["object", "object", "visible", "visible"]
 
 
@@ -209,17 +209,17 @@ def test_slider_changes_skip_panels_busy_counter(ex):
     pn.state.param.watch(lambda e: flips.append(e.new), "busy")
     try:
         for name in ("phi", "h", "theta0"):
-            ex._w[name]._slider._process_events({"value": 31.0 if name == "phi" else 1.5})
-        assert ex.phi == 31.0 and ex.h == 1.5 and ex.theta0 == 1.5
+            ex.controls.widgets[name]._slider._process_events({"value": 31.0 if name == "phi" else 1.5})
+        assert ex.state.phi == 31.0 and ex.state.h == 1.5 and ex.state.theta0 == 1.5
         assert flips == []
-        ex._w["family"]._process_events({"value": "phi"})  # any other widget is counted as before
+        ex.controls.widgets["family"]._process_events({"value": "phi"})  # any other widget is counted as before
         assert flips == [True, False]
     finally:
         pn.state.param.unwatch(pn.state.param.watchers["busy"]["value"][-1])
 
 
 def test_time_cursor_moves_the_markers(ex):
-    ex.cursor = 50
+    ex.state.cursor = 50
     t = ex.view.params["t_end"] * 50 / 200
     r = rpam.solve("double-shearing", phi=35.0)
     s = rpam.state_at(r, t)
@@ -230,7 +230,7 @@ def test_time_cursor_moves_the_markers(ex):
 
 def test_url_round_trip_restores_every_setting():
     a = Explorer()
-    a.param.update(phi=27.5, h=3.25, theta0=10.0, family="theta0", family_values="0, 30",
+    a.state.param.update(phi=27.5, h=3.25, theta0=10.0, family="theta0", family_values="0, 30",
                    models=["double-shearing", "coaxial"], x_axis="theta_D", cursor=40)
     search = query.write(a.settings())
     from urllib.parse import parse_qs
@@ -238,7 +238,7 @@ def test_url_round_trip_restores_every_setting():
     assert set(args) == set(query.KEYS)
     b = Explorer(session_args=args)
     assert b.settings() == a.settings()
-    assert not any(m.visible for m in b._messages.values())
+    assert not any(m.visible for m in b.controls.messages.values())
 
 
 @pytest.mark.parametrize("key,raw", [
@@ -253,20 +253,20 @@ def test_hostile_link_values_give_a_message_and_safe_values(key, raw):
         args["method"] = [b"euler"]
     b = Explorer(session_args=args)
     assert b.view is not None  # a view was solved
-    shown = [m.object for m in b._messages.values() if m.visible]
+    shown = [m.object for m in b.controls.messages.values() if m.visible]
     if key == "window_lo":
-        assert "window" in b._readout.object
+        assert "window" in b.curves.readout.object
     else:
         assert shown, f"no message for {key}={raw}"
     for name in ("phi", "h", "theta0", "A", "omega", "t_end", "dt"):
-        assert math.isfinite(getattr(b, name))
-    assert b.phi == 35.0 or key != "phi"
+        assert math.isfinite(getattr(b.state, name))
+    assert b.state.phi == 35.0 or key != "phi"
 
 
 def test_sessions_do_not_share_state():
     a, b = Explorer(), Explorer()
-    a.phi = 20.0
-    assert b.phi == 35.0
+    a.state.phi = 20.0
+    assert b.state.phi == 35.0
     assert a.figures.src_theta["double-shearing"] is not b.figures.src_theta["double-shearing"]
     assert not np.array_equal(ys(a, "double-shearing"), ys(b, "double-shearing"))
     a._release()
@@ -286,34 +286,34 @@ def test_no_real_solution_is_shaded_where_the_solver_masks(ex):
     for x0, x1 in zip(strips["x0"], strips["x1"]):
         covered |= (cs.t >= x0) & (cs.t <= x1)
     assert np.array_equal(covered, bad)
-    ex.phi = 25.0
+    ex.state.phi = 25.0
     assert ex.figures.src_none_i.data["x0"] == []
 
 
 def test_calibrate_h_view_is_rpam_calibrate_h(ex):
     c = ex.calibrate()
-    expect = rpam.calibrate_h(35.0, -25.0, 1.0, theta0=45.0, A=ex.A, omega=ex.omega)
+    expect = rpam.calibrate_h(35.0, -25.0, 1.0, theta0=45.0, A=ex.state.A, omega=ex.state.omega)
     assert c.h == expect.h
-    assert f"{expect.h:.5g}" in ex._cal_result.object
-    ex._apply_calibrated_h()
-    assert ex.h == expect.h and "revised-double-shearing" in ex.models
-    assert ex.view.params["t_end"] == rpam.t_end_for_rotation(720.0, ex.omega)
+    assert f"{expect.h:.5g}" in ex.calibration.result.object
+    ex.calibration.apply()
+    assert ex.state.h == expect.h and "revised-double-shearing" in ex.state.models
+    assert ex.view.params["t_end"] == rpam.t_end_for_rotation(720.0, ex.state.omega)
     mean = rpam.window_mean_i(ex.view.result("revised-double-shearing"), (120.0, 720.0))
     assert abs(mean - -25.0) <= 1.0
-    ex.i_target = 5.0
+    ex.state.i_target = 5.0
     assert ex.calibrate() is None
-    assert ex._cal_message.visible and "i_target" in ex._cal_message.object
+    assert ex.calibration.message.visible and "i_target" in ex.calibration.message.object
 
 
 def test_lock_map_view_places_the_models_with_rpam_where(ex):
-    ex._build_lock()
-    data = ex._lock.src_points.data
-    p = rpam.where("revised-double-shearing", phi=35.0, h=2.0, A=ex.A, omega=ex.omega)
+    ex.build("lockmap")
+    data = ex.lockmap.figure.src_points.data
+    p = rpam.where("revised-double-shearing", phi=35.0, h=2.0, A=ex.state.A, omega=ex.state.omega)
     assert p.a in data["a"] and p.b in data["b"]
-    ex.h = 1.0
-    p1 = rpam.where("revised-double-shearing", phi=35.0, h=1.0, A=ex.A, omega=ex.omega)
-    assert p1.a in ex._lock.src_points.data["a"]
-    assert p1.state in ex._lock_text.object
+    ex.state.h = 1.0
+    p1 = rpam.where("revised-double-shearing", phi=35.0, h=1.0, A=ex.state.A, omega=ex.state.omega)
+    assert p1.a in ex.lockmap.figure.src_points.data["a"]
+    assert p1.state in ex.lockmap.text.object
 
 
 def _plotted_sources(fig):
@@ -335,7 +335,7 @@ def test_legends_do_not_reach_the_plotted_data(ex):
     before = {id(item): [dict(r.data_source.data) for r in item.renderers]
               for legend in (f.theta_legend, f.i_legend) for item in legend.items}
     for phi in (34, 20, 33.5):  # new curves, strips coming and going
-        ex.phi = phi
+        ex.state.phi = phi
         after = {id(item): [dict(r.data_source.data) for r in item.renderers]
                  for legend in (f.theta_legend, f.i_legend) for item in legend.items}
         assert after == before
@@ -360,14 +360,14 @@ def test_the_layout_keeps_its_size_as_phi_crosses_30_degrees(ex):
     # shown, so a note coming or going does not re-lay out the page (only their text changes)
     f = ex.figures
     labels = lambda legend: [item.label["value"] for item in legend.items]  # noqa: E731
-    ex.phi = 35
+    ex.state.phi = 35
     assert "no real solution" in f.note_theta.text and f.src_none_theta.data["x0"]
     at35 = labels(f.theta_legend), labels(f.i_legend)
-    ex.phi = 25
+    ex.state.phi = 25
     assert f.note_theta.text == f.note_i.text == "\u00a0" and not f.src_none_theta.data["x0"]
     assert (labels(f.theta_legend), labels(f.i_legend)) == at35
     assert "no real solution (shaded)" in at35[0] and "no real solution (shaded)" in at35[1]
-    ex.models = ["double-shearing", "coaxial"]  # no model that can lack a solution: no key
+    ex.state.models = ["double-shearing", "coaxial"]  # no model that can lack a solution: no key
     assert not any("no real solution" in x for x in labels(f.theta_legend) + labels(f.i_legend))
 
 
@@ -380,7 +380,7 @@ def test_ranges_stay_in_the_browser(ex):
 def test_legend_icons_show_each_models_first_curve_colour(ex):
     f = ex.figures
     for family in ("none", "phi"):  # one base colour; then a family's darkest shade
-        ex.family = family
+        ex.state.family = family
         for m in ex.view.curves:
             first = f.src_theta[m].data["color"][0]
             assert list(f.legend_theta[m].data_source.data["color"]) == [first]
@@ -389,13 +389,14 @@ def test_legend_icons_show_each_models_first_curve_colour(ex):
 
 def test_every_control_handles_its_browser_changes_and_clicks_held_when_free(ex):
     """Each control's browser changes (and each button's clicks) run through
-    explorer._one_message: under one hold, once the websocket is free. The slider's own
+    workarounds.one_message: under one hold, once the websocket is free. The slider's own
     effect is checked over the Bokeh protocol in test_app_serve.py."""
-    from rpam_explorer.explorer import _parts
+    from rpam_explorer.workarounds import parts as _parts
 
-    controls = [*ex._w.values(), *ex._preset_buttons, ex._cal_button, ex._use_h]
+    cal = ex.build("calibration")
+    controls = [*ex.controls.widgets.values(), *ex.curves.preset_buttons, *cal.widgets.values(), cal.button, cal.use_h]
     for w in controls:
         for part in _parts(w):
             for name in ("_change_event", "_process_bokeh_event"):
-                assert getattr(part, name).__qualname__ == "_held_when_free.<locals>.held", (part, name)
-    assert len(_parts(ex._w["phi"])) == 3
+                assert getattr(part, name).__qualname__ == "held_when_free.<locals>.held", (part, name)
+    assert len(_parts(ex.controls.widgets["phi"])) == 3

@@ -15,39 +15,39 @@ APP = Path(__file__).resolve().parents[1] / "app"
 sys.path.insert(0, str(APP))
 pytest.importorskip("panel")
 
-from rpam_explorer import closed, explorer  # noqa: E402
+from rpam_explorer import closed, faults  # noqa: E402
 from rpam_explorer.explorer import Explorer  # noqa: E402
 
 
 def test_fault_hook_reads_stages_and_ignores_junk():
-    assert explorer._read_fault("explore:13.5,publish:14.5") == {13.5: "explore", 14.5: "publish"}
-    assert explorer._read_fault(None) == {} and explorer._read_fault("") == {}
-    assert explorer._read_fault("boom:1, publish:x, explore") == {}
+    assert faults.read_fault("explore:13.5,publish:14.5") == {13.5: "explore", 14.5: "publish"}
+    assert faults.read_fault(None) == {} and faults.read_fault("") == {}
+    assert faults.read_fault("boom:1, publish:x, explore") == {}
 
 
 def test_injected_fault_inside_the_solve_keeps_the_last_good_plot(monkeypatch):
     ex = Explorer()
     shown = np.array(ex.figures.src_theta["double-shearing"].data["ys"][0], dtype=float)
     view = ex.view
-    monkeypatch.setattr(explorer, "_FAULT", {13.5: "explore"})
-    ex.phi = 13.5
+    monkeypatch.setattr(faults, "FAULT", {13.5: "explore"})
+    ex.state.phi = 13.5
     assert ex.view is view  # the last good result is kept
-    msg = ex._messages["other"]
+    msg = ex.controls.messages["other"]
     assert msg.visible and "InjectedFault" in msg.object and "last good plots are kept" in msg.object
     assert np.array_equal(ex.figures.src_theta["double-shearing"].data["ys"][0], shown)
-    ex.phi = 20.0  # the next change solves again and clears the message
+    ex.state.phi = 20.0  # the next change solves again and clears the message
     assert ex.view is not view and ex.view.params["phi"] == 20.0 and not msg.visible
 
 
 def test_injected_fault_after_the_solve_reaches_the_sessions_handler(monkeypatch):
     ex = Explorer()
     view = ex.view
-    monkeypatch.setattr(explorer, "_FAULT", {14.5: "publish"})
-    with pytest.raises(explorer.InjectedFault) as e:
-        ex.phi = 14.5  # unserved, nothing catches it: served, Panel hands it to the handler
+    monkeypatch.setattr(faults, "FAULT", {14.5: "publish"})
+    with pytest.raises(faults.InjectedFault) as e:
+        ex.state.phi = 14.5  # unserved, nothing catches it: served, Panel hands it to the handler
     assert ex.view is view
     ex._on_callback_error(e.value)
-    msg = ex._messages["other"]
+    msg = ex.controls.messages["other"]
     assert msg.visible and "Something went wrong with this change" in msg.object
     assert "InjectedFault" in msg.object and not ex._busy
 

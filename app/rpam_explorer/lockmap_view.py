@@ -1,11 +1,13 @@
-"""The two extra views: the lock map (rpam.default_lock_map, rpam.where) and the calibration of
-h (rpam.calibrate_h). As for the main plots, every number comes from rpam; figures are built
-once and updated in place.
+"""The lock-map view: the rotation number over (a, b) (rpam.default_lock_map, computed
+once per process by rpam and read-only) with the lock boundary, and where the explorer's
+current parameters put the two rate models (rpam.where). Built when its tab is first
+shown; every number comes from rpam, and the figure is updated in place.
 """
 
 from __future__ import annotations
 
 import numpy as np
+import panel as pn
 from bokeh.models import ColorBar, ColumnDataSource, HoverTool, LinearColorMapper
 from bokeh.palettes import Viridis256
 from bokeh.plotting import figure
@@ -15,6 +17,11 @@ import rpam
 from .plots import COLOURS
 
 RATE_MODELS = ("double-shearing", "revised-double-shearing")
+
+INTRO = ("## Lock map\nUnder the designed field both rate models reduce to one forced phase "
+         "equation, du/dτ = 1 + a cos u − b cos τ (see `docs/theory.md`). Where ρ = 0 the "
+         "stress axes lock to the strain-rate axes (the paper's *stable delayed*); elsewhere "
+         "θ_T slips by whole turns. The markers move with the explorer's φ, h, A and ω.")
 
 
 class LockFigure:
@@ -94,12 +101,25 @@ def lock_text(points):
     return "\n".join(lines)
 
 
-def calibration_text(c):
-    """The result of rpam.calibrate_h, one paragraph."""
-    lo, hi = c.window
-    return (
-        f"**h = {c.h:.5g}** gives ⟨i⟩ = {c.i_at_h:.4f}° over {lo:g}°–{hi:g}° of rotation "
-        f"(φ = {c.phi:g}°, θ_T⁰ = {c.theta0:g}°); any h in [{c.h_low:.5g}, {c.h_high:.5g}] keeps "
-        f"⟨i⟩ within {c.i_target:g} ± {c.tol:g}°. The response locks from h = {c.h_lock:.5g} "
-        f"(⟨i⟩ = {c.i_lock:.4g}° there)."
-    )
+
+
+class LockMapView:
+    """The lock-map tab of one session: the map, and the text of where the models sit."""
+
+    def __init__(self, state):
+        self.state = state
+        self.figure = LockFigure()
+        self.text = pn.pane.Markdown("", css_classes=["rpam-lock-text"], margin=(0, 10))
+        self.update()
+
+    def update(self):
+        """Place the current parameters (after every solve while the view exists)."""
+        s = self.state
+        pts = lock_points(s.current(), s.models)
+        self.figure.update(pts)
+        self.text.object = lock_text(pts)
+
+    def panel(self):
+        return pn.Column(pn.pane.Markdown(INTRO, margin=(0, 10)),
+                         pn.pane.Bokeh(self.figure.fig, sizing_mode="stretch_width"), self.text,
+                         sizing_mode="stretch_width")

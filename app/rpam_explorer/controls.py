@@ -1,0 +1,82 @@
+"""The controls of a session: widgets made from the :class:`~.state.SessionState`
+parameters, a message pane next to each control, and the sidebar that holds them.
+
+Every widget writes the state; what follows a change (one solve, fanned out to the views)
+is the Explorer's business. Browser changes of each control skip Panel's debounce and go
+out as one message (workarounds.py).
+"""
+
+from __future__ import annotations
+
+import panel as pn
+
+from .state import CONTROLS, CURSOR_STEPS
+from .workarounds import no_debounce, one_message
+
+#: Sliders: the material parameters; number boxes: the rest.
+SLIDERS = ("phi", "h", "theta0")
+NUMBERS = ("A", "omega", "t_end", "rotation", "dt", "window_lo", "window_hi")
+
+
+class Controls:
+    """The widgets of one session (``widgets[name]``) and their messages (``messages[c]``)."""
+
+    def __init__(self, state, csv_download):
+        W = pn.widgets
+        p = state.param
+        self.widgets = w = {}
+        sl = dict(width=300)
+        w["models"] = W.CheckBoxGroup.from_param(p.models, inline=False, css_classes=["rpam-models"])
+        for name in SLIDERS:
+            w[name] = W.EditableFloatSlider.from_param(p[name], css_classes=[f"rpam-{name}"], **sl)
+            no_debounce(w[name])
+        for name in NUMBERS:
+            w[name] = W.FloatInput.from_param(p[name], css_classes=[f"rpam-{name}"], **sl)
+            no_debounce(w[name])
+        w["duration"] = W.RadioButtonGroup.from_param(p.duration, **sl)
+        w["method"] = W.RadioButtonGroup.from_param(p.method, **sl)
+        w["family"] = W.Select.from_param(p.family, css_classes=["rpam-family"], **sl)
+        w["values"] = W.TextInput.from_param(p.family_values, css_classes=["rpam-values"], **sl)
+        w["x_axis"] = W.RadioButtonGroup.from_param(p.x_axis, **sl)
+        w["cursor"] = W.Player.from_param(p.cursor, start=0, end=CURSOR_STEPS,
+                                          interval=80, loop_policy="loop", width=320,
+                                          show_value=False, show_loop_controls=False,
+                                          scale_buttons=0.7, name="Time cursor (play)",
+                                          css_classes=["rpam-player"])
+        w["csv_model"] = W.Select.from_param(p.csv_model, css_classes=["rpam-csv-model"], **sl)
+        self.download = W.FileDownload(callback=csv_download, filename="rpam.csv",
+                                       label="Download CSV of what is plotted", color="primary",
+                                       width=300, css_classes=["rpam-download"])
+        self.messages = {c: pn.pane.Alert("", alert_type="danger", visible=False, margin=(0, 10),
+                                          css_classes=["rpam-message", f"rpam-msg-{c}"])
+                         for c in CONTROLS}
+        for widget in w.values():
+            one_message(widget)
+
+    def show(self, messages):
+        """Show ``messages`` ({control: text}) and hide every other message pane; a pane
+        whose text stays the same is not touched (each set is a websocket message)."""
+        for c, pane in self.messages.items():
+            text = messages.get(c, "")
+            if pane.object != text:
+                pane.param.update(object=text, visible=bool(text))
+
+    def sidebar(self):
+        w, m = self.widgets, self.messages
+        return pn.Column(
+            pn.pane.Markdown("### Models"), w["models"], m["models"],
+            pn.pane.Markdown("### Material"),
+            w["phi"], m["phi"], w["h"], m["h"], w["theta0"], m["theta0"],
+            pn.pane.Markdown("### Designed field (eq 8)"),
+            w["A"], m["A"], w["omega"], m["omega"],
+            pn.pane.Markdown("### Duration and integration"),
+            w["duration"], w["t_end"], m["t_end"], w["rotation"], m["rotation"],
+            w["method"], m["method"], w["dt"], m["dt"],
+            pn.pane.Markdown("### Curve family"),
+            w["family"], m["family"], w["values"], m["values"],
+            pn.pane.Markdown("### Readout window"),
+            w["window_lo"], w["window_hi"], m["window"],
+            pn.pane.Markdown("### Download"),
+            w["csv_model"], self.download,
+            width=340, scroll=False,
+        )

@@ -1,0 +1,122 @@
+"""Workarounds for Panel and Bokeh behaviour, per session, in one place.
+
+Each function says in a paragraph what it works around and how we notice when the library
+changes. They touch private attributes of Panel 1.x and Bokeh 3.x, checked on the versions
+of pyproject's ranges that the suite installs (Panel 1.9, Bokeh 3.9): the tests that fail
+when one stops working are named with each. The per-process fixes are elsewhere, one module
+each: TCP_NODELAY on the websocket (nodelay.py), quiet closed connections (closed.py), the
+stylesheets served locally (offline.py), Bokeh's unchanged inline-style rewrites skipped in
+the browser (browser.py).
+"""
+
+from __future__ import annotations
+
+import panel as pn
+from panel.io import hold
+from panel.io.state import set_curdoc
+
+
+def served():
+    """True inside a served session (not in tests that build an Explorer directly)."""
+    return pn.state.curdoc is not None and pn.state.curdoc.session_context is not None
+
+
+def busy_write_lock():
+    """The write lock of this session's websocket when a message is being written on it
+    (the same private check Panel makes in ``panel.io.document.unlocked``)."""
+    doc = pn.state.curdoc
+    ctx = getattr(doc, "session_context", None)
+    session = getattr(ctx, "session", None)
+    for conn in getattr(session, "_subscribed_connections", ()):
+        lock = getattr(conn._socket, "write_lock", None)
+        if lock is not None and lock._block._value == 0:
+            return lock
+    return None
+
+
+def drop_links(root):
+    """Forget the JS links Panel registered for the widgets under ``root``.
+
+    ``panel.links.Callback.registry`` is a class-level WeakKeyDictionary keyed by widget;
+    EditableFloatSlider registers a jscallback on its own text box whose ``args`` hold the
+    slider, which (through its watchers) holds the box and this Explorer again: the value
+    keeps its weak key alive, so without this every closed session stayed in memory for
+    the life of the process (found by benchmarks/soak.py; tests/test_app_memory.py; tests/test_app_faults.py checks the entries go).
+    """
+    from panel.links import Callback
+
+    for obj in root.select():
+        Callback.registry.pop(obj, None)
+
+
+def no_debounce(widget):
+    """Handle this widget's browser changes at once instead of after Panel's 50 ms debounce,
+    and without Panel's busy bookkeeping.
+
+    Panel delays each browser-side change by ``Syncable._debounce`` (50 ms) to coalesce
+    bursts; changes arriving while one is handled are merged anyway, and a solve here takes
+    ~10-30 ms, so the delay only adds latency (../shared/PERFORMANCE-NOTES.md). Panel also
+    records every change in the process-wide ``pn.state.busy`` counter (for busy indicators,
+    which this app has none of; with 50 sessions it is ~1 ms of each change, measured under
+    benchmarks/load.py): ``_busy__ignore`` names the properties it skips. Private attributes
+    of Panel 1.x, set per instance; harmless if a later Panel drops them.
+    """
+    for w in parts(widget):
+        w._debounce = 0
+        w._busy__ignore = [*type(w)._busy__ignore, "value", "value_throttled"]
+
+
+def parts(widget):
+    """A widget and the widgets it is made of (an EditableFloatSlider's slider and box)."""
+    return [widget] + [getattr(widget, a) for a in ("_slider", "_value_edit") if hasattr(widget, a)]
+
+
+def one_message(widget):
+    """Everything one browser change or click of ``widget`` changes leaves in one message,
+    sent the moment the websocket is free.
+
+    Panel handles a browser change in ``_change_event`` (a click in ``_process_bokeh_event``)
+    while Bokeh is still writing its "OK" reply to the browser's message: the websocket's
+    write lock is held, so each message made then is queued and retried after a 10 ms sleep
+    (``panel.io.document._dispatch_msgs``). An EditableFloatSlider's slider change also
+    sets its text box (one such message) before the solve publishes the plots (another).
+    Here the handling waits for the lock (the reply is written within a few milliseconds of
+    the patch arriving) and runs under one ``hold`` of the document: the text box and the
+    plots go out together, at once. Each message costs the server its serialisation over
+    all of the session's models (~2 ms with 50 sessions open, measured with
+    benchmarks/load.py). Private methods of Panel 1.x, wrapped per instance; if a later
+    Panel drops them, changes are handled as before. Applied to the widget and its parts
+    (:func:`parts`), as :func:`no_debounce` is."""
+    for w in parts(widget):
+        for name in ("_change_event", "_process_bokeh_event"):
+            handle = getattr(w, name, None)
+            if handle is not None:
+                setattr(w, name, held_when_free(handle))
+
+
+def held_when_free(handle):
+    """``handle(doc, *args)`` under one hold of ``doc``, once its websocket is free."""
+
+    def held(doc, *args):
+        lock = busy_write_lock()
+        if lock is None:
+            with hold(doc):
+                handle(doc, *args)
+            return
+
+        async def when_free():
+            async with lock:
+                pass
+            ctx = doc.session_context
+            if ctx is not None and ctx.destroyed:  # the browser left meanwhile
+                return
+            with set_curdoc(doc):
+                try:
+                    with hold(doc):
+                        handle(doc, *args)
+                except Exception as exc:  # as Panel's own _change_coroutine does
+                    pn.state._handle_exception(exc)
+
+        doc.add_next_tick_callback(when_free)
+
+    return held
