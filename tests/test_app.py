@@ -348,7 +348,7 @@ def test_legends_do_not_reach_the_plotted_data(ex):
         for item in legend.items:
             real = pairs[id(item.renderers[0])]
             assert type(real.glyph) is type(item.renderers[0].glyph)
-            for prop in ("line_dash", "line_width", "line_color", "fill_alpha"):  # same look
+            for prop in ("line_dash", "line_width", "fill_alpha"):  # same look (the colour: below)
                 if prop in real.glyph.properties():
                     mine, theirs = getattr(item.renderers[0].glyph, prop), getattr(real.glyph, prop)
                     plain = lambda v: getattr(v, "value", getattr(v, "field", v))  # noqa: E731
@@ -383,8 +383,24 @@ def test_legend_icons_show_each_models_first_curve_colour(ex):
         ex.state.family = family
         for m in ex.view.curves:
             first = f.src_theta[m].data["color"][0]
-            assert list(f.legend_theta[m].data_source.data["color"]) == [first]
-            assert list(f.legend_i[m].data_source.data["color"]) == [first]
+            for stand_in in (f.legend_theta[m], f.legend_i[m]):
+                assert stand_in.glyph.line_color == first
+                if m == "free-rotating":
+                    assert stand_in.glyph.fill_color == first
+
+
+def test_legend_stand_ins_share_one_source_and_view_per_figure(ex):
+    """Each stand-in is two Bokeh models (renderer and glyph): one constant source and one
+    view serve every stand-in of a figure, and the plotted renderers carry no
+    nonselection glyph of their own."""
+    f = ex.figures
+    for fig, stand_ins in ((f.theta, [*f.legend_theta.values(), f.legend_none_theta]),
+                           (f.dev, [*f.legend_i.values(), f.legend_none_i, f.legend_bounds])):
+        assert len({id(r.data_source) for r in stand_ins}) == 1
+        assert len({id(r.view) for r in stand_ins}) == 1
+        assert stand_ins[0].data_source.data["x0"][0] != stand_ins[0].data_source.data["x0"][0]  # NaN
+    for r in [*f.r_theta.values(), *f.r_i.values()]:
+        assert r.nonselection_glyph == "auto" and r.view is not f.legend_theta["coaxial"].view
 
 
 def test_every_control_handles_its_browser_changes_and_clicks_held_when_free(ex):
@@ -400,3 +416,55 @@ def test_every_control_handles_its_browser_changes_and_clicks_held_when_free(ex)
             for name in ("_change_event", "_process_bokeh_event"):
                 assert getattr(part, name).__qualname__ == "held_when_free.<locals>.held", (part, name)
     assert len(_parts(ex.controls.widgets["phi"])) == 3
+
+
+#: Bokeh models of a freshly opened session's document (the explorer tab; the other tabs
+#: are built when first shown). Measured 344 after issue 13's cuts (462 before): each model
+#: costs the server about a millisecond to make and serialise (docs/deployment.md), so a
+#: change that adds many should say why and raise this.
+MODEL_BUDGET = 360
+
+
+def _opened():
+    from bokeh.document import Document
+
+    ex = Explorer()
+    doc = Document()
+    doc.add_root(ex.__panel__().get_root(doc))
+    return ex, doc
+
+
+def test_a_fresh_session_stays_within_its_model_budget():
+    ex, doc = _opened()
+    n = len(list(doc.models))
+    assert 200 < n <= MODEL_BUDGET, f"{n} Bokeh models in a fresh session (budget {MODEL_BUDGET})"
+
+
+def test_hidden_tabs_are_built_when_first_shown():
+    ex, doc = _opened()
+    names = lambda: {m.name for m in doc.models}  # noqa: E731
+    labels = lambda: [getattr(m, "label", None) for m in doc.models]  # noqa: E731
+    assert ex.lockmap is None and ex.calibration is None
+    assert "fig-lockmap" not in names() and "Calibrate h (rpam.calibrate_h)" not in labels()
+    ex._tabs.active = 2  # Calibrate h
+    assert ex.calibration is not None and ex.lockmap is None
+    assert "Calibrate h (rpam.calibrate_h)" in labels()  # now in the document
+    ex._tabs.active = 1  # Lock map
+    assert ex.lockmap is not None and "fig-lockmap" in names()
+    p = rpam.where("revised-double-shearing", phi=35.0, h=2.0, A=ex.state.A, omega=ex.state.omega)
+    assert p.a in ex.lockmap.figure.src_points.data["a"]
+    ex.state.h = 1.0  # a built view follows the solves
+    p1 = rpam.where("revised-double-shearing", phi=35.0, h=1.0, A=ex.state.A, omega=ex.state.omega)
+    assert p1.a in ex.lockmap.figure.src_points.data["a"]
+
+
+def test_the_sessions_document_passes_bokehs_integrity_checks():
+    """The served process skips Bokeh's per-session document validation
+    (BOKEH_VALIDATE_DOC=false, serving.py): the checks run here instead, on every tab."""
+    from bokeh.core.validation import check_integrity
+
+    ex, doc = _opened()
+    ex._tabs.active = 1
+    ex._tabs.active = 2
+    issues = check_integrity(list(doc.models))
+    assert issues.error == [] and issues.warning == []

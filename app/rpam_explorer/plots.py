@@ -9,7 +9,8 @@ ranges are never rebuilt, so a user's zoom is kept until they press reset.
 from __future__ import annotations
 
 import numpy as np
-from bokeh.models import ColumnDataSource, CustomJS, HoverTool, Legend, LegendItem, Span, Title
+from bokeh.models import (CDSView, ColumnDataSource, CustomJS, HoverTool, Legend, LegendItem, Line,
+                          MultiLine, Patches, Scatter, Span, Title, UnionRenderers, VStrip)
 from bokeh.palettes import Blues256, Greens256, Oranges256, Purples256, linear_palette
 from bokeh.plotting import figure
 
@@ -195,22 +196,49 @@ def cursor_data(view, t, x_axis):
     return strain, th, ii, s["theta_D"], x_now, s
 
 
-def legend_stand_in(fig, real, colour=None):
+def stand_in_source(**kw):
+    """The one source every legend stand-in of a figure draws from: one empty line (for
+    the line and patch glyphs) and one strip of no width at no place (NaN), so that each
+    glyph's icon is drawn and nothing is drawn on the plot."""
+    return ColumnDataSource({"xs": [[]], "ys": [[]], "x0": [float("nan")], "x1": [float("nan")]}, **kw)
+
+
+def legend_stand_in(fig, real, source, view, colour=None):
     """A renderer of ``fig`` drawn only in a legend, standing in for ``real``.
 
     Bokeh rebuilds a legend's items (their HTML and one canvas per item) on every change
     of any model its items reach, the plotted data included, which made each update of a
-    plot redraw its whole legend. The stand-in has the same glyph over a source that never
-    changes (one empty row holding the legend colour), so the legend is rebuilt only when
-    its items change. Clicking the legend hides the stand-in; :func:`link_legend_clicks`
-    hides the real renderer with it.
+    plot redraw its whole legend. The stand-in has the same glyph, in the literal colour
+    ``colour`` (:func:`set_stand_in_colour`), over ``source`` (:func:`stand_in_source`) and
+    ``view``, shared by all stand-ins of the figure and never changed, so the legend is
+    rebuilt only when its items change; sharing them keeps each stand-in to two Bokeh
+    models (the renderer and its glyph) instead of eight. Clicking the legend hides the
+    stand-in; :func:`link_legend_clicks` hides the real renderer with it.
     """
     glyph = real.glyph.clone()
-    if "xs" in glyph.properties():
-        data = {"xs": [[]], "ys": [[]], "color": [colour or "#000000"]}
-    else:  # vstrip: one strip of no width at no place (NaN), so that its icon is drawn
-        data = {k: [float("nan")] for k in real.data_source.data}
-    return fig.add_glyph(ColumnDataSource(data), glyph)
+    r = fig.add_glyph(source, glyph, view=view)
+    if colour is not None:
+        set_stand_in_colour(r, colour)
+    return r
+
+
+def set_stand_in_colour(stand_in, colour):
+    """The stand-in's icon in ``colour`` (its line and, for patches, its fill)."""
+    g = stand_in.glyph
+    for prop in ("line_color", "fill_color"):
+        if prop in g.properties() and getattr(g, prop) != colour:
+            setattr(g, prop, colour)
+
+
+def stand_in_colour(stand_in):
+    return stand_in.glyph.line_color
+
+
+def _glyph(fig, source, glyph, **kw):
+    """``glyph`` over ``source`` on ``fig``: one renderer and one glyph (the figure's glyph
+    methods add a nonselection glyph as well, which nothing here needs: nothing is
+    selectable)."""
+    return fig.add_glyph(source, glyph, **kw)
 
 
 #: Browser-side: a click on a legend item toggles the real renderer of the clicked stand-in.
@@ -237,6 +265,9 @@ class Figures:
 
     def __init__(self):
         self._signatures = {}
+        # one selection policy for every source (nothing here selects; each source would
+        # otherwise carry a model of its own)
+        self._policy = UnionRenderers()
         tools = "pan,wheel_zoom,box_zoom,reset,save"
         common = dict(tools=tools, sizing_mode="stretch_width", height=380,
                       output_backend="canvas", toolbar_location="above")
@@ -244,15 +275,15 @@ class Figures:
         self.strain = figure(title="Strain path (eq 13): E circle and D circle", match_aspect=True,
                              x_axis_label="E_α [-],  D_α [1/s]", y_axis_label="E_β [-],  D_β [1/s]",
                              **common)
-        self.src_E = ColumnDataSource({"x": [], "y": []}, name="strain-E")
-        self.src_D = ColumnDataSource({"x": [], "y": []}, name="strain-D")
-        self.src_strain_now = ColumnDataSource({"x": [], "y": [], "color": [], "label": []},
+        self.src_E = self._cds({"x": [], "y": []}, name="strain-E")
+        self.src_D = self._cds({"x": [], "y": []}, name="strain-D")
+        self.src_strain_now = self._cds({"x": [], "y": [], "color": [], "label": []},
                                                name="strain-cursor")
-        rE = self.strain.line("x", "y", source=self.src_E, line_width=2, color="#000000")
-        rD = self.strain.line("x", "y", source=self.src_D, line_width=2, color="#b22222",
-                              line_dash="dashed")
-        self.strain.scatter("x", "y", source=self.src_strain_now, size=11, color="color",
-                            line_color="white")
+        rE = _glyph(self.strain, self.src_E, Line(x="x", y="y", line_width=2, line_color="#000000"))
+        rD = _glyph(self.strain, self.src_D, Line(x="x", y="y", line_width=2, line_color="#b22222",
+                                                  line_dash="dashed"))
+        _glyph(self.strain, self.src_strain_now, Scatter(x="x", y="y", size=11, fill_color="color",
+                                                         line_color="white"))
         self.strain.add_layout(Legend(items=[
             LegendItem(label="E_α–E_β (strain)", renderers=[rE]),
             LegendItem(label="D_α–D_β (strain rate)", renderers=[rD]),
@@ -265,38 +296,31 @@ class Figures:
         self.dev = figure(title="Deviation i = θ_D − θ_T", x_axis_label=X_AXES["t"],
                           css_classes=["rpam-plot-i"],
                           y_axis_label="i [°]", **common)
-        self.src_bounds = ColumnDataSource(_empty_lines(), name="i-bounds")
+        self.src_bounds = self._cds(_empty_lines(), name="i-bounds")
         # where a model has no real solution: shaded strips, named in the legend
-        self.src_none_theta = ColumnDataSource({"x0": [], "x1": []}, name="theta-no-solution")
-        self.src_none_i = ColumnDataSource({"x0": [], "x1": []}, name="i-no-solution")
-        strip = dict(fill_color="#d62728", fill_alpha=0.08, line_alpha=0)
-        self.r_none_theta = self.theta.vstrip("x0", "x1", source=self.src_none_theta, **strip)
-        self.r_none_i = self.dev.vstrip("x0", "x1", source=self.src_none_i, **strip)
-        rb = self.dev.multi_line("xs", "ys", source=self.src_bounds, line_color="color",
-                                 line_dash="dashed", line_width=1.2)
+        self.src_none_theta = self._cds({"x0": [], "x1": []}, name="theta-no-solution")
+        self.src_none_i = self._cds({"x0": [], "x1": []}, name="i-no-solution")
+        strip = dict(x0="x0", x1="x1", fill_color="#d62728", fill_alpha=0.08, line_alpha=0)
+        self.r_none_theta = _glyph(self.theta, self.src_none_theta, VStrip(**strip))
+        self.r_none_i = _glyph(self.dev, self.src_none_i, VStrip(**strip))
+        rb = _glyph(self.dev, self.src_bounds, MultiLine(xs="xs", ys="ys", line_color="color",
+                                                         line_dash="dashed", line_width=1.2))
         self.src_theta = {}
         self.src_i = {}
         self.r_theta = {}
         self.r_i = {}
         for m in MODEL_ORDER:
-            self.src_theta[m] = ColumnDataSource(_empty_lines(), name=f"theta-{m}")
-            self.src_i[m] = ColumnDataSource(_empty_lines(), name=f"i-{m}")
+            self.src_theta[m] = self._cds(_empty_lines(), name=f"theta-{m}")
+            self.src_i[m] = self._cds(_empty_lines(), name=f"i-{m}")
             if m == "free-rotating":
-                self.r_theta[m] = self.theta.patches("xs", "ys", source=self.src_theta[m],
-                                                     fill_color="color", fill_alpha=0.18,
-                                                     line_color="color", line_alpha=0.5,
-                                                     name=f"curve-theta-{m}")
-                self.r_i[m] = self.dev.patches("xs", "ys", source=self.src_i[m], fill_color="color",
-                                               fill_alpha=0.18, line_color="color", line_alpha=0.5,
-                                               name=f"curve-i-{m}")
+                make = lambda: Patches(xs="xs", ys="ys", fill_color="color", fill_alpha=0.18,  # noqa: E731
+                                       line_color="color", line_alpha=0.5)
             else:
                 dash = "dotted" if m == "coaxial" else "solid"
-                self.r_theta[m] = self.theta.multi_line("xs", "ys", source=self.src_theta[m],
-                                                        line_color="color", line_width=2,
-                                                        line_dash=dash, name=f"curve-theta-{m}")
-                self.r_i[m] = self.dev.multi_line("xs", "ys", source=self.src_i[m],
-                                                  line_color="color", line_width=2, line_dash=dash,
-                                                  name=f"curve-i-{m}")
+                make = lambda: MultiLine(xs="xs", ys="ys", line_color="color", line_width=2,  # noqa: E731
+                                         line_dash=dash)
+            self.r_theta[m] = _glyph(self.theta, self.src_theta[m], make(), name=f"curve-theta-{m}")
+            self.r_i[m] = _glyph(self.dev, self.src_i[m], make(), name=f"curve-i-{m}")
         for fig in (self.strain, self.theta, self.dev):
             fig.x_range.syncable = fig.y_range.syncable = False
             fig.toolbar.logo = None  # no link off this server (the explorer runs offline)
@@ -311,23 +335,24 @@ class Figures:
         self.dev.add_layout(self.i_legend, "below")
         self._rb = rb
         # legend stand-ins (see legend_stand_in): one per plotted renderer, made once
-        self.legend_theta = {m: legend_stand_in(self.theta, self.r_theta[m], COLOURS[m][0])
+        st = {fig: (stand_in_source(selection_policy=self._policy), CDSView()) for fig in (self.theta, self.dev)}
+        self.legend_theta = {m: legend_stand_in(self.theta, self.r_theta[m], *st[self.theta], COLOURS[m][0])
                              for m in MODEL_ORDER}
-        self.legend_i = {m: legend_stand_in(self.dev, self.r_i[m], COLOURS[m][0]) for m in MODEL_ORDER}
-        self.legend_none_theta = legend_stand_in(self.theta, self.r_none_theta)
-        self.legend_none_i = legend_stand_in(self.dev, self.r_none_i)
-        self.legend_bounds = legend_stand_in(self.dev, rb, "#888888")
+        self.legend_i = {m: legend_stand_in(self.dev, self.r_i[m], *st[self.dev], COLOURS[m][0])
+                         for m in MODEL_ORDER}
+        self.legend_none_theta = legend_stand_in(self.theta, self.r_none_theta, *st[self.theta])
+        self.legend_none_i = legend_stand_in(self.dev, self.r_none_i, *st[self.dev])
+        self.legend_bounds = legend_stand_in(self.dev, rb, *st[self.dev], "#888888")
         self.i_legend.items[0].renderers = [self.legend_bounds]
         link_legend_clicks(self.theta_legend, [(self.legend_theta[m], self.r_theta[m]) for m in MODEL_ORDER]
                            + [(self.legend_none_theta, self.r_none_theta)])
         link_legend_clicks(self.i_legend, [(self.legend_i[m], self.r_i[m]) for m in MODEL_ORDER]
                            + [(self.legend_none_i, self.r_none_i), (self.legend_bounds, rb)])
         # --- the time cursor ---
-        self.src_theta_now = ColumnDataSource({"x": [], "y": [], "color": []}, name="theta-cursor")
-        self.src_i_now = ColumnDataSource({"x": [], "y": [], "color": []}, name="i-cursor")
-        self.theta.scatter("x", "y", source=self.src_theta_now, size=10, color="color",
-                           line_color="white")
-        self.dev.scatter("x", "y", source=self.src_i_now, size=10, color="color", line_color="white")
+        self.src_theta_now = self._cds({"x": [], "y": [], "color": []}, name="theta-cursor")
+        self.src_i_now = self._cds({"x": [], "y": [], "color": []}, name="i-cursor")
+        for fig, src in ((self.theta, self.src_theta_now), (self.dev, self.src_i_now)):
+            _glyph(fig, src, Scatter(x="x", y="y", size=10, fill_color="color", line_color="white"))
         self.span_theta = Span(location=0, dimension="height", line_color="#999999", line_dash="dotted")
         self.span_i = Span(location=0, dimension="height", line_color="#999999", line_dash="dotted")
         self.theta.add_layout(self.span_theta)
@@ -339,6 +364,9 @@ class Figures:
                             text_font_style="normal")
         self.theta.add_layout(self.note_theta, "above")
         self.dev.add_layout(self.note_i, "above")
+
+    def _cds(self, data, **kw):
+        return ColumnDataSource(data, selection_policy=self._policy, **kw)
 
     # --- updates in place -------------------------------------------------------------------
     def update(self, view, x_axis="t"):
@@ -374,7 +402,7 @@ class Figures:
             none = "no real solution (shaded)"
             for m, _, colour in entries:  # the icon shows the first curve's colour
                 for stand_in in (self.legend_theta[m], self.legend_i[m]):
-                    _replace(stand_in.data_source, dict(stand_in.data_source.data, color=[colour]))
+                    set_stand_in_colour(stand_in, colour)
             self.theta_legend.items = [LegendItem(label=lb, renderers=[self.legend_theta[m]])
                                        for m, lb, _ in entries] \
                 + ([LegendItem(label=none, renderers=[self.legend_none_theta])] if has_none else [])

@@ -11,6 +11,8 @@ Environment (all optional; a bad value stops ``main`` with one line and exit sta
   RPAM_NUM_PROCS       server processes, an integer >= 1 (default 1)
   PYTHONMALLOC         Python's allocator; unset, ``python -m app.serve`` sets it to
                        ``malloc`` on glibc Linux (see :func:`exec_with_allocator`)
+  BOKEH_VALIDATE_DOC   unset, set to ``false``: Bokeh does not re-check each new session's
+                       document (the tests check it once)
 
 Why a ``*`` origin is refused: the origin check is what stops any other web page that a
 student has open from opening a websocket to this server (the server has no login) and
@@ -190,6 +192,10 @@ def main(args=None):
     process_hooks()
     gc_policy()
     os.environ.setdefault("BOKEH_RESOURCES", "server")  # scripts and styles from this server, no CDN
+    # Bokeh checks every model of a new session's document (about 8 % of the server's time to
+    # open a session, measured with py-spy under benchmarks/opening.py); the explorer's
+    # document is checked once in the test suite instead (tests/test_app.py), with no issue
+    os.environ.setdefault("BOKEH_VALIDATE_DOC", "false")
     from panel.command import main as panel_main
 
     sys.argv = cmd
