@@ -390,17 +390,17 @@ def test_legend_icons_show_each_models_first_curve_colour(ex):
 
 
 def test_legend_stand_ins_share_one_source_and_view_per_figure(ex):
-    """Each stand-in is two Bokeh models (renderer and glyph): one constant source and one
-    view serve every stand-in of a figure, and the plotted renderers carry no
-    nonselection glyph of their own."""
+    """One constant source serves every stand-in of a figure (each its own view: a shared
+    one made the legends rebuild), and the plotted renderers carry no nonselection glyph
+    of their own."""
     f = ex.figures
     for fig, stand_ins in ((f.theta, [*f.legend_theta.values(), f.legend_none_theta]),
                            (f.dev, [*f.legend_i.values(), f.legend_none_i, f.legend_bounds])):
         assert len({id(r.data_source) for r in stand_ins}) == 1
-        assert len({id(r.view) for r in stand_ins}) == 1
+        assert len({id(r.view) for r in stand_ins}) == len(stand_ins)
         assert stand_ins[0].data_source.data["x0"][0] != stand_ins[0].data_source.data["x0"][0]  # NaN
     for r in [*f.r_theta.values(), *f.r_i.values()]:
-        assert r.nonselection_glyph == "auto" and r.view is not f.legend_theta["coaxial"].view
+        assert r.nonselection_glyph == "auto"
 
 
 def test_every_control_handles_its_browser_changes_and_clicks_held_when_free(ex):
@@ -419,10 +419,10 @@ def test_every_control_handles_its_browser_changes_and_clicks_held_when_free(ex)
 
 
 #: Bokeh models of a freshly opened session's document (the explorer tab; the other tabs
-#: are built when first shown). Measured 344 after issue 13's cuts (462 before): each model
+#: are built when first shown). Measured 366 after issue 13's cuts (462 before): each model
 #: costs the server about a millisecond to make and serialise (docs/deployment.md), so a
 #: change that adds many should say why and raise this.
-MODEL_BUDGET = 360
+MODEL_BUDGET = 385
 
 
 def _opened():

@@ -9,7 +9,7 @@ ranges are never rebuilt, so a user's zoom is kept until they press reset.
 from __future__ import annotations
 
 import numpy as np
-from bokeh.models import (CDSView, ColumnDataSource, CustomJS, HoverTool, Legend, LegendItem, Line,
+from bokeh.models import (ColumnDataSource, CustomJS, HoverTool, Legend, LegendItem, Line,
                           MultiLine, Patches, Scatter, Span, Title, UnionRenderers, VStrip)
 from bokeh.palettes import Blues256, Greens256, Oranges256, Purples256, linear_palette
 from bokeh.plotting import figure
@@ -203,20 +203,22 @@ def stand_in_source(**kw):
     return ColumnDataSource({"xs": [[]], "ys": [[]], "x0": [float("nan")], "x1": [float("nan")]}, **kw)
 
 
-def legend_stand_in(fig, real, source, view, colour=None):
+def legend_stand_in(fig, real, source, colour=None):
     """A renderer of ``fig`` drawn only in a legend, standing in for ``real``.
 
     Bokeh rebuilds a legend's items (their HTML and one canvas per item) on every change
     of any model its items reach, the plotted data included, which made each update of a
     plot redraw its whole legend. The stand-in has the same glyph, in the literal colour
-    ``colour`` (:func:`set_stand_in_colour`), over ``source`` (:func:`stand_in_source`) and
-    ``view``, shared by all stand-ins of the figure and never changed, so the legend is
-    rebuilt only when its items change; sharing them keeps each stand-in to two Bokeh
-    models (the renderer and its glyph) instead of eight. Clicking the legend hides the
+    ``colour`` (:func:`set_stand_in_colour`), over ``source`` (:func:`stand_in_source`),
+    shared by all stand-ins of the figure and never changed, so the legend is rebuilt only
+    when its items change; sharing it keeps each stand-in to four Bokeh models (renderer,
+    glyph, view and its filter) instead of eight. The view cannot be shared: BokehJS writes
+    the indices of each renderer's view on the view model, and a shared view so changed
+    made the legends rebuild (tests/browser/test_browser.py). Clicking the legend hides the
     stand-in; :func:`link_legend_clicks` hides the real renderer with it.
     """
     glyph = real.glyph.clone()
-    r = fig.add_glyph(source, glyph, view=view)
+    r = fig.add_glyph(source, glyph)
     if colour is not None:
         set_stand_in_colour(r, colour)
     return r
@@ -335,14 +337,14 @@ class Figures:
         self.dev.add_layout(self.i_legend, "below")
         self._rb = rb
         # legend stand-ins (see legend_stand_in): one per plotted renderer, made once
-        st = {fig: (stand_in_source(selection_policy=self._policy), CDSView()) for fig in (self.theta, self.dev)}
-        self.legend_theta = {m: legend_stand_in(self.theta, self.r_theta[m], *st[self.theta], COLOURS[m][0])
+        st = {fig: stand_in_source(selection_policy=self._policy) for fig in (self.theta, self.dev)}
+        self.legend_theta = {m: legend_stand_in(self.theta, self.r_theta[m], st[self.theta], COLOURS[m][0])
                              for m in MODEL_ORDER}
-        self.legend_i = {m: legend_stand_in(self.dev, self.r_i[m], *st[self.dev], COLOURS[m][0])
+        self.legend_i = {m: legend_stand_in(self.dev, self.r_i[m], st[self.dev], COLOURS[m][0])
                          for m in MODEL_ORDER}
-        self.legend_none_theta = legend_stand_in(self.theta, self.r_none_theta, *st[self.theta])
-        self.legend_none_i = legend_stand_in(self.dev, self.r_none_i, *st[self.dev])
-        self.legend_bounds = legend_stand_in(self.dev, rb, *st[self.dev], "#888888")
+        self.legend_none_theta = legend_stand_in(self.theta, self.r_none_theta, st[self.theta])
+        self.legend_none_i = legend_stand_in(self.dev, self.r_none_i, st[self.dev])
+        self.legend_bounds = legend_stand_in(self.dev, rb, st[self.dev], "#888888")
         self.i_legend.items[0].renderers = [self.legend_bounds]
         link_legend_clicks(self.theta_legend, [(self.legend_theta[m], self.r_theta[m]) for m in MODEL_ORDER]
                            + [(self.legend_none_theta, self.r_none_theta)])
