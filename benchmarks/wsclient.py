@@ -88,7 +88,11 @@ class Session:
             with urllib.request.urlopen(self.base, timeout=self.timeout) as r:
                 return r.read().decode()
 
-        html = await loop.run_in_executor(None, page)
+        await self.connect(await loop.run_in_executor(None, page))
+
+    async def connect(self, html):
+        """Given the page's HTML (which holds the session's token): open the websocket,
+        pull the document, announce document_ready. Returns the pulled document."""
         token = TOKEN.search(html).group(1)
         url = "ws" + self.base[4:] + "ws"
         req = HTTPRequest(url, headers={"Origin": self.base.rstrip("/")},
@@ -105,10 +109,13 @@ class Session:
             header, content = await self._read()
             if header["msgtype"] == "PULL-DOC-REPLY":
                 break
-        self.slider, self.source = find_models(json.loads(content)["doc"])
+        doc = json.loads(content)["doc"]
+        self.slider, self.source = find_models(doc)
+        self.doc_bytes = len(content)
         ready = {"kind": "MessageSent", "msg_type": "bokeh_event",
                  "msg_data": {"type": "event", "name": "document_ready", "values": {"type": "map"}}}
         await self._send("PATCH-DOC", {"events": [ready]})
+        return doc
 
     async def change(self, phi):
         """Set φ [deg]; the time [ms] until the new θ_T data has arrived (NaN on timeout)."""

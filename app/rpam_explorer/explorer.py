@@ -73,6 +73,10 @@ class Explorer(pn.viewable.Viewer):
             pn.state.onload(self._update_url)  # the link in the address bar, once the page is up
             pn.state.onload(gcpolicy.session_started)
             browser.install(pn.state.curdoc)
+            # and at once: when a class opens the page together, many sessions are built
+            # before the first page is up, and each automatic collection of the oldest
+            # generation would walk all of them (gcpolicy.py)
+            gcpolicy.session_started()
 
     @property
     def view(self):

@@ -1,0 +1,186 @@
+"""Opening sessions: a class that opens the explorer's link at the same moment.
+
+    python benchmarks/opening.py [--sessions 1 10 40] [--num-procs 1] [--background 3] [--url URL]
+
+Starts the explorer as the README's serve command does (``python -m app.serve``, with
+``--num-procs`` as given; or uses ``--url``, e.g. a proxy in front of several servers),
+warms it with two sessions, and measures one open session's φ changes back to back (the
+alone p50). Then for each N, N protocol clients (benchmarks/wsclient.py: GET the page, open
+the websocket, pull the document; no browser, so only the server is measured) start at the
+same moment, twice:
+
+1. with nothing else running: the server's CPU time per session (its CPU time over the
+   opening divided by N: creating the session, running the app, serialising the document),
+   and the time at which the last of the N had its document;
+2. while ``--background`` sessions that were opened before keep changing φ (0.1-0.3 s
+   think time): the last open time again, and the p50 / p95 of those changes.
+
+Reports per N: server s/session, last open [s] (alone, with changes), changes p50 / p95 [ms]
+and p95 / alone p50, errors (failed opens, changes with no reply, error lines in the server
+log), and the server's RSS. Targets (issue 13): <= 0.2 s per session; 40 at once all open
+within 10 s, 0 errors; p95 of the changes meanwhile <= 4x the alone p50. Traffic goes to
+127.0.0.1 only; every wait is bounded.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import importlib.util
+import random
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from tornado.httpclient import AsyncHTTPClient, HTTPRequest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _load(name, file):
+    spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / file)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+load = _load("rpam_load_bench", "load.py")
+wsclient = load.wsclient
+
+TIMEOUT = 120.0
+#: Wait after closing sessions before the next measurement: the server reaps them and its gc
+#: policy collects what they left 10 s after they close (app/rpam_explorer/gcpolicy.py); a
+#: class's sessions stay open, so that collection is not part of opening theirs.
+SETTLE_S = 13.0
+
+
+class TimedSession(wsclient.Session):
+    """A protocol session whose opening is timed: GET (the server creates the session and
+    runs the app) and the document pulled over the websocket."""
+
+    async def open_timed(self):
+        t0 = time.perf_counter()
+        resp = await AsyncHTTPClient().fetch(HTTPRequest(self.base, request_timeout=self.timeout))
+        html = resp.body.decode()
+        t_get = time.perf_counter() - t0
+        doc = await self.connect(html)
+        self.n_models = sum(1 for d in wsclient._walk(doc) if d.get("type") == "object" and "id" in d)
+        return t_get, time.perf_counter() - t0
+
+
+async def open_many(url, n, errors):
+    """n sessions started at the same moment: (sessions, their open times [s])."""
+    sessions = [TimedSession(url, timeout=TIMEOUT) for _ in range(n)]
+
+    async def one(s):
+        try:
+            return (await s.open_timed())[1]
+        except Exception as exc:
+            errors.append(f"open: {type(exc).__name__}: {exc}")
+            return float("nan")
+
+    times = await asyncio.gather(*(one(s) for s in sessions))
+    return sessions, times
+
+
+async def close_all(sessions):
+    for s in sessions:
+        await s.close()
+
+
+async def changer(s, stop, out, seed):
+    rng = random.Random(seed)
+    k = 0
+    while not stop.is_set():
+        out.append(await s.change(20.25 + ((seed * 7 + k) % 60) * 0.5))
+        k += 1
+        try:
+            await asyncio.wait_for(stop.wait(), 0.1 + 0.2 * rng.random())
+        except asyncio.TimeoutError:
+            pass
+
+
+def pct(xs, q):
+    return load.pct(xs, q) if xs else float("nan")
+
+
+async def run(args, url, pid, log_path):
+    AsyncHTTPClient.configure(None, max_clients=1000)
+    errors: list[str] = []
+    # warm-up: the first sessions compile and import what later ones reuse
+    warm, _ = await open_many(url, 2, errors)
+    alone_s = warm[0]
+    for k in range(5):
+        await alone_s.change(30.25 + k)
+    alone = [await alone_s.change(25.25 + 0.5 * k) for k in range(30)]
+    a50 = statistics.median(alone)
+    print(f"one session alone: {warm[0].n_models} models, {warm[0].doc_bytes / 1e6:.3f} MB of document JSON; "
+          f"φ change p50 {a50:.1f} ms, p95 {pct(alone, 0.95):.1f} ms")
+    await close_all(warm)
+    bg, _ = await open_many(url, args.background, errors)
+    print(f"{'N':>4s} {'srv s/sess':>10s} {'last open s':>11s} {'with changes':>12s} "
+          f"{'chg p50':>8s} {'chg p95':>8s} {'p95/alone':>9s} {'errors':>6s} {'RSS MB':>7s}")
+    for n in args.sessions:
+        errs: list[str] = []
+        lines_before = len(log_path.read_text(errors="replace").splitlines()) if log_path else 0
+        c0 = load.cpu_s(pid) if pid else float("nan")
+        sessions, times = await open_many(url, n, errs)
+        per = (load.cpu_s(pid) - c0) / n if pid else float("nan")
+        last = max(times)
+        await close_all(sessions)
+        await asyncio.sleep(SETTLE_S)
+        stop, lat = asyncio.Event(), []
+        tasks = [asyncio.create_task(changer(s, stop, lat, 1 + k)) for k, s in enumerate(bg)]
+        await asyncio.sleep(0.5)
+        sessions, times2 = await open_many(url, n, errs)
+        stop.set()
+        await asyncio.gather(*tasks)
+        await close_all(sessions)
+        last2 = max(times2)
+        timed_out = sum(1 for x in lat if x != x)
+        lat = [x for x in lat if x == x]
+        log_errs = []
+        if log_path:
+            log_errs = load.server_errors(log_path.read_text(errors="replace").splitlines()[lines_before:])
+        n_err = len(errs) + timed_out + len(log_errs)
+        p50, p95 = (statistics.median(lat), pct(lat, 0.95)) if lat else (float("nan"),) * 2
+        rss = load.rss_mb(pid) if pid else float("nan")
+        print(f"{n:4d} {per:10.3f} {last:11.2f} {last2:12.2f} {p50:8.1f} {p95:8.1f} {p95 / a50:9.2f} "
+              f"{n_err:6d} {rss:7.0f}", flush=True)
+        for e in (errs + log_errs)[:5]:
+            print(f"     error: {e[:400]}")
+        await asyncio.sleep(SETTLE_S)
+    await close_all(bg)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--sessions", type=int, nargs="+", default=[1, 10, 40])
+    ap.add_argument("--num-procs", type=int, default=1, help="server processes (panel --num-procs)")
+    ap.add_argument("--background", type=int, default=3,
+                    help="open sessions changing φ while the N open (default 3)")
+    ap.add_argument("--url", help="measure this server instead of starting one (no CPU or RSS figures)")
+    args = ap.parse_args(argv)
+    with tempfile.TemporaryDirectory() as tmp:
+        if args.url:
+            print(f"explorer at {args.url}")
+            asyncio.run(run(args, args.url.rstrip("/") + "/", None, None))
+            return 0
+        log_path = Path(tmp) / "server.log"
+        proc, url = load.start_explorer(args.num_procs, log_path)
+        try:
+            print(f"explorer: python -m app.serve, --num-procs {args.num_procs}; idle RSS "
+                  f"{load.rss_mb(proc.pid):.0f} MB")
+            asyncio.run(run(args, url, proc.pid, log_path))
+        finally:
+            proc.terminate()
+            proc.wait(15)
+    print("targets: <= 0.2 s of server time per session; N = 40 all open within 10 s with 0 errors; "
+          "changes meanwhile p95 <= 4x the alone p50")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
