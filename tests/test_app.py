@@ -468,3 +468,28 @@ def test_the_sessions_document_passes_bokehs_integrity_checks():
     ex._tabs.active = 2
     issues = check_integrity(list(doc.models))
     assert issues.error == [] and issues.warning == []
+
+
+def test_pi_multiples_are_shown_beside_A_and_omega(ex):
+    from rpam_explorer.controls import pi_multiple
+
+    assert pi_multiple(0.04 * math.pi) == "0.04" and pi_multiple(0.1 * math.pi) == "0.1"
+    assert pi_multiple(0.125) is None and pi_multiple(0.04 * math.pi + 1e-9) is None
+    assert pi_multiple(0.0) is None
+    assert ex.controls.pi_text["A"].object == "<p>= 0.04π 1/s</p>"
+    ex.state.A = 0.2
+    assert ex.controls.pi_text["A"].object == ""
+    assert ex.controls.widgets["A"].format == "0.0000" and ex.state.A == 0.2  # shown rounded, kept exact
+
+
+def test_projector_layout_puts_the_two_curve_plots_side_by_side(ex):
+    ex.__panel__()
+    top, bottom = ex.curves._rows
+    assert [p.object for p in top.objects] == [ex.figures.strain, ex.figures.theta]
+    ex.state.layout = "presentation"
+    assert [p.object for p in top.objects] == [ex.figures.theta, ex.figures.dev] and bottom.objects == []
+    assert ex.figures.theta.height == 470 and not ex.curves.show_controls.value
+    assert ex.figures.theta.xaxis[0].axis_label_text_font_size == "16px"
+    ex.state.layout = "full"
+    assert [p.object for p in top.objects] == [ex.figures.strain, ex.figures.theta]
+    assert ex.figures.theta.height == 380 and ex.curves.show_controls.value

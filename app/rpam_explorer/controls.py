@@ -8,14 +8,27 @@ out as one message (workarounds.py).
 
 from __future__ import annotations
 
+import math
+
 import panel as pn
 
 from .state import CONTROLS, CURSOR_STEPS
 from .workarounds import no_debounce, one_message
 
+#: How the boxes of A and omega show their value (numbro format: 4 decimals).
+SHOWN_FORMAT = "0.0000"
 #: Sliders: the material parameters; number boxes: the rest.
 SLIDERS = ("phi", "h", "theta0")
 NUMBERS = ("A", "omega", "t_end", "rotation", "dt", "window_lo", "window_hi")
+
+
+def pi_multiple(value, places=4):
+    """``value / pi`` as text ('0.04') when it has at most ``places`` decimals, else None."""
+    k = value / math.pi
+    r = round(k, places)
+    if r == 0 or abs(k - r) > 1e-12 * max(1.0, abs(k)):
+        return None
+    return f"{r:g}"
 
 
 class Controls:
@@ -31,13 +44,16 @@ class Controls:
             w[name] = W.EditableFloatSlider.from_param(p[name], css_classes=[f"rpam-{name}"], **sl)
             no_debounce(w[name])
         for name in NUMBERS:
-            w[name] = W.FloatInput.from_param(p[name], css_classes=[f"rpam-{name}"], **sl)
+            # A and omega as a person writes them (the exact value stays in the link and CSV)
+            fmt = dict(format=SHOWN_FORMAT) if name in ("A", "omega") else {}
+            w[name] = W.FloatInput.from_param(p[name], css_classes=[f"rpam-{name}"], **fmt, **sl)
             no_debounce(w[name])
         w["duration"] = W.RadioButtonGroup.from_param(p.duration, **sl)
         w["method"] = W.RadioButtonGroup.from_param(p.method, **sl)
         w["family"] = W.Select.from_param(p.family, css_classes=["rpam-family"], **sl)
         w["values"] = W.TextInput.from_param(p.family_values, css_classes=["rpam-values"], **sl)
         w["x_axis"] = W.RadioButtonGroup.from_param(p.x_axis, **sl)
+        w["layout"] = W.RadioButtonGroup.from_param(p.layout, width=260, css_classes=["rpam-layout"])
         w["cursor"] = W.Player.from_param(p.cursor, start=0, end=CURSOR_STEPS,
                                           interval=80, loop_policy="loop", width=320,
                                           show_value=False, show_loop_controls=False,
@@ -50,6 +66,10 @@ class Controls:
         self.messages = {c: pn.pane.Alert("", alert_type="danger", visible=False, margin=(0, 10),
                                           css_classes=["rpam-message", f"rpam-msg-{c}"])
                          for c in CONTROLS}
+        # "= 0.04π" under A and omega where the value is such a multiple (pi_multiple)
+        self.pi_text = {name: pn.pane.HTML("", css_classes=[f"rpam-pi-{name}"], margin=(0, 10))
+                        for name in ("A", "omega")}
+        self.show_pi(state)
         for widget in w.values():
             one_message(widget)
 
@@ -61,6 +81,14 @@ class Controls:
             if pane.object != text:
                 pane.param.update(object=text, visible=bool(text))
 
+    def show_pi(self, state):
+        """The π multiple of A and omega beside their boxes (or nothing)."""
+        for name, unit in (("A", "1/s"), ("omega", "rad/s")):
+            k = pi_multiple(getattr(state, name))
+            text = "" if k is None else f"<p>= {k}π {unit}</p>"
+            if self.pi_text[name].object != text:
+                self.pi_text[name].object = text
+
     def sidebar(self):
         w, m = self.widgets, self.messages
         return pn.Column(
@@ -68,7 +96,7 @@ class Controls:
             pn.pane.Markdown("### Material"),
             w["phi"], m["phi"], w["h"], m["h"], w["theta0"], m["theta0"],
             pn.pane.Markdown("### Designed field (eq 8)"),
-            w["A"], m["A"], w["omega"], m["omega"],
+            w["A"], self.pi_text["A"], m["A"], w["omega"], self.pi_text["omega"], m["omega"],
             pn.pane.Markdown("### Duration and integration"),
             w["duration"], w["t_end"], m["t_end"], w["rotation"], m["rotation"],
             w["method"], m["method"], w["dt"], m["dt"],

@@ -49,10 +49,11 @@ class CurvesView:
         self.readout = pn.pane.HTML("", css_classes=["rpam-readout"], margin=(0, 10))
         self.cursor_readout = pn.pane.HTML("", css_classes=["rpam-cursor"], margin=(0, 10))
         self.status = pn.pane.HTML("", css_classes=["rpam-status"], margin=(0, 10))
+        self._present = False
         self.preset_buttons = []
         for name in PRESET_NAMES:
             p = rpam.PRESETS[name]
-            b = pn.widgets.Button(label=p["title"], width=62, margin=(2, 2), css_classes=[f"preset-{name}"])
+            b = pn.widgets.Button(label=p["title"], width=58, margin=(2, 2), css_classes=[f"preset-{name}"])
             b.on_click(lambda e, n=name: apply_preset(n))
             one_message(b)
             self.preset_buttons.append(b)
@@ -86,7 +87,7 @@ class CurvesView:
             "<ul>" + "".join(f"<li>{html.escape(x)}</li>" for x in items) + "</ul>")
         notes = "\n\n".join(view.notes)
         self.notes.object = notes
-        self.notes.visible = bool(notes)
+        self.notes.visible = bool(notes) and not self._present  # the plots carry a short note
         self.status.object = paragraph(
             f"Solved: t_end = {_fmt(view.params['t_end'])} s, "
             f"{sum(len(b) for b in view.curves.values())} curve(s), "
@@ -105,24 +106,49 @@ class CurvesView:
         self.figures.release()
 
     # --- layout -----------------------------------------------------------------------------
-    def panel(self, controls):
+    def panel(self, controls, sidebar):
+        """The curves tab's main column (the sidebar beside it is ``sidebar``)."""
         w, m = controls.widgets, controls.messages
         f = self.figures
+        self._sidebar = sidebar
+        self._title = pn.pane.Markdown("## RPAM explorer — Jiang & Harris, double-shearing type models",
+                                       margin=(0, 10))
+        self._panes = {name: pn.pane.Bokeh(fig, sizing_mode="stretch_width")
+                       for name, fig in (("strain", f.strain), ("theta", f.theta), ("dev", f.dev))}
+        self._text = pn.Column(self.readout, self.status, width=420)
+        self._rows = (pn.Row(sizing_mode="stretch_width"), pn.Row(sizing_mode="stretch_width"))
+        self.show_controls = pn.widgets.Toggle(label="Controls", value=True, width=90,
+                                               css_classes=["rpam-show-controls"])
+        self.show_controls.param.watch(lambda e: setattr(self._sidebar, "visible", e.new), "value")
+        one_message(self.show_controls)
         presets = pn.Column(
-            pn.pane.Markdown("**Presets — the paper's figures:**", margin=(0, 10)),
-            pn.Row(*self.preset_buttons),
+            pn.FlexBox(pn.pane.Markdown("**Presets — the paper's figures:**", margin=(0, 10)),
+                       pn.Row(*self.preset_buttons), w["layout"], self.show_controls,
+                       flex_wrap="wrap", align_items="center", sizing_mode="stretch_width"),
             self.caption,
         )
         return pn.Column(
-            pn.pane.Markdown("## RPAM explorer — Jiang & Harris, double-shearing type models", margin=(0, 10)),
-            presets, m["url"], m["other"], self.notes,
+            self._title, presets, m["url"], m["other"], self.notes,
             pn.Row(pn.Column(pn.pane.Markdown("**Time cursor**", margin=(0, 10)), w["cursor"]),
                    pn.Column(w["x_axis"], self.cursor_readout)),
-            pn.Row(pn.pane.Bokeh(f.strain, sizing_mode="stretch_width"),
-                   pn.pane.Bokeh(f.theta, sizing_mode="stretch_width"),
-                   sizing_mode="stretch_width"),
-            pn.Row(pn.pane.Bokeh(f.dev, sizing_mode="stretch_width"),
-                   pn.Column(self.readout, self.status, width=420),
-                   sizing_mode="stretch_width"),
+            *self._rows,
             sizing_mode="stretch_width",
         )
+
+    def arrange(self, layout):
+        """``"full"``: the strain circle and θ_T–θ_D above, i and the readouts below.
+        ``"presentation"`` (a 1280×720 projector): θ_T–θ_D and i side by side in larger type,
+        the controls folded away (the Controls button shows them)."""
+        p, top, bottom = self._panes, *self._rows
+        present = layout == "presentation"
+        if present:
+            top.objects, bottom.objects = [p["theta"], p["dev"]], []
+        else:
+            top.objects, bottom.objects = [p["strain"], p["theta"]], [p["dev"], self._text]
+        self._present = present
+        self._title.visible = not present
+        self.caption.visible = not present
+        self.notes.visible = bool(self.notes.object) and not present
+        if self.show_controls.value == present:
+            self.show_controls.value = not present
+        self.figures.present(present)

@@ -26,8 +26,8 @@ from .controls import Controls
 from .curves import CurvesView, preset_caption
 from .lockmap_view import LockMapView
 from .plots import MODEL_ORDER
-from .state import (CURSOR_STEPS, DEFAULT_VALUES, INPUTS, RESET, SessionState, control_of,
-                    explore_kwargs, models_of)
+from .state import (CURSOR_STEPS, DEFAULT_VALUES, INPUTS, RESET, VIEW_SETTINGS, SessionState,
+                    control_of, explore_kwargs, models_of)
 from .workarounds import drop_links, served
 
 log = logging.getLogger(__name__)
@@ -64,6 +64,7 @@ class Explorer(pn.viewable.Viewer):
         self.state.param.watch(self._on_input, list(INPUTS))
         self.state.param.watch(self._on_display, ["x_axis"])
         self.state.param.watch(self._on_cursor, ["cursor"])
+        self.state.param.watch(self._on_layout, ["layout"])
         if served():
             pn.state.on_session_destroyed(self._on_session_destroyed)
             # an exception in any callback of this session: a message here, not a broken page
@@ -132,6 +133,7 @@ class Explorer(pn.viewable.Viewer):
         if self._view is None:
             return
         self.curves.text(self._view, self._cursor_time())
+        self.controls.show_pi(self.state)
         self._update_csv_choices()
         self._update_url()
         if self.lockmap is not None:
@@ -173,7 +175,7 @@ class Explorer(pn.viewable.Viewer):
 
         for key, msg in text_messages.items():
             add({"window_lo": "window", "window_hi": "window", "duration": "t_end",
-                 "x_axis": "url", "cursor": "url"}.get(key, key), msg)
+                 "x_axis": "url", "cursor": "url", "layout": "url"}.get(key, key), msg)
         s = st.current()
         s.update({k: v for k, v in got.items() if k in s})
         if s["family"] != "none" and "family_values" not in got:
@@ -196,7 +198,7 @@ class Explorer(pn.viewable.Viewer):
         if view is None:  # pragma: no cover - the defaults always solve
             s = dict(defaults)
             view = self._explore(s, explore_kwargs(s))
-        for key in ("x_axis", "cursor"):  # view settings, not solver inputs
+        for key in VIEW_SETTINGS:  # view settings, not solver inputs
             if key in got:
                 s[key] = got[key]
         st.param.update(**s)
@@ -219,6 +221,11 @@ class Explorer(pn.viewable.Viewer):
     def _on_display(self, *events):
         if self._view is not None:
             self.curves.plots(self._view, self._cursor_time(), self.state.x_axis)
+            self._update_url()
+
+    def _on_layout(self, *events):
+        with hold():
+            self.curves.arrange(self.state.layout)
             self._update_url()
 
     def _cursor_time(self):
@@ -347,8 +354,9 @@ class Explorer(pn.viewable.Viewer):
     def __panel__(self):
         if self._tabs is not None:
             return self._tabs
-        explorer = pn.Row(self.controls.sidebar(), self.curves.panel(self.controls),
-                          sizing_mode="stretch_width")
+        sidebar = self.controls.sidebar()
+        explorer = pn.Row(sidebar, self.curves.panel(self.controls, sidebar), sizing_mode="stretch_width")
+        self.curves.arrange(self.state.layout)
         tabs = [("Explorer", explorer)]
         for title, attr, _ in LAZY_TABS:
             view = getattr(self, attr)

@@ -34,6 +34,9 @@ def family_text(name, value):
     sym, unit = _UNITS[name]
     return f"{sym} = {value:g}{unit}"
 X_AXES = {"t": "t [s]", "theta_D": "θ_D [°]"}
+#: Sizes of the figures: the default layout, and the projector's (1280×720, larger type).
+NORMAL = {"height": 380, "title": "13px", "label": "13px", "ticks": "11px", "legend": "11px"}
+PRESENT = {"height": 470, "title": "17px", "label": "16px", "ticks": "14px", "legend": "14px"}
 NO_NOTE = "\u00a0"  # the text of the plots' note line when there is no note
 
 
@@ -434,6 +437,18 @@ class Figures:
         _replace(src, data)
         self._signatures[key] = signature
 
+    def present(self, on):
+        """Larger type and plots sized for a 1280×720 projector (``on``), or the default."""
+        size = PRESENT if on else NORMAL
+        for fig in (self.strain, self.theta, self.dev):
+            _assign(fig, "height", size["height"])
+            _assign(fig.title, "text_font_size", size["title"])
+            for axis in (*fig.xaxis, *fig.yaxis):
+                _assign(axis, "axis_label_text_font_size", size["label"])
+                _assign(axis, "major_label_text_font_size", size["ticks"])
+        for legend in (self.theta_legend, self.i_legend):
+            _assign(legend, "label_text_font_size", size["legend"])
+
     def update_cursor(self, view, t, x_axis="t"):
         strain, th, ii, td, x_now, _ = cursor_data(view, t, x_axis)
         _replace(self.src_strain_now, strain)
@@ -491,7 +506,11 @@ def _assign(model, attr, value):
 
 
 def _short_note(note):
+    """A note short enough for one line over a plot a third of a 1280 px screen wide (a
+    longer one widened the figure and the page); the whole note is above the plots."""
     title, _, msg = note.partition(": ")
     if "no real solution" in msg:
-        return f"{title}: no real solution in the shaded intervals — |2 sin φ cos 2ωt| > 1 (φ > 30°)"
+        return f"{title}: no real solution where shaded"
+    if msg.startswith("Euler beyond its stability limit"):
+        return f"{title}: Euler step beyond its stability limit"
     return note

@@ -16,7 +16,7 @@ NUMBERS = ("phi", "h", "theta0", "A", "omega", "t_end", "rotation", "dt", "windo
 #: Query keys holding a whole number, with its allowed range.
 INTEGERS = {"cursor": (0, 200)}
 #: Query keys holding one of a few words.
-WORDS = ("duration", "method", "family", "x_axis")
+WORDS = ("duration", "method", "family", "x_axis", "layout")
 #: Every key the explorer writes (and reads).
 KEYS = ("models",) + NUMBERS + WORDS + ("values",) + tuple(INTEGERS)
 MAX_TEXT = 500

@@ -28,6 +28,8 @@ DEFAULT_VALUES = {
 #: The settings that make a new solve (the others only move what is shown).
 INPUTS = ("models", "phi", "h", "theta0", "A", "omega", "duration", "t_end", "rotation",
           "method", "dt", "family", "family_values", "window_lo", "window_hi")
+#: Settings of what is shown, not of the solve (in the link too).
+VIEW_SETTINGS = ("x_axis", "cursor", "layout")
 #: Controls whose messages are shown next to them.
 CONTROLS = ("models", "phi", "h", "theta0", "A", "omega", "t_end", "rotation", "method", "dt",
             "family", "values", "window", "url", "other")
@@ -65,6 +67,9 @@ class SessionState(param.Parameterized):
     x_axis = param.Selector(default="t", objects={"i against t [s]": "t", "i against θ_D [°]": "theta_D"},
                             label="Plot i against")
     cursor = param.Integer(0, bounds=(0, CURSOR_STEPS), label="Time cursor")
+    layout = param.Selector(default="full",
+                            objects={"Full": "full", "Projector (1280×720)": "presentation"},
+                            label="Layout")
     csv_model = param.Selector(default="double-shearing",
                                objects={rpam.MODELS[m].title: m for m in MODEL_ORDER},
                                label="CSV of model")
@@ -79,8 +84,8 @@ class SessionState(param.Parameterized):
         """Every setting of the view (what the URL holds)."""
         out = self.current()
         out["values"] = out.pop("family_values")
-        out["x_axis"] = self.x_axis
-        out["cursor"] = self.cursor
+        for key in VIEW_SETTINGS:
+            out[key] = getattr(self, key)
         return out
 
     def defaults(self):
@@ -92,7 +97,8 @@ class SessionState(param.Parameterized):
         return {"models": list(MODEL_ORDER), "duration": list(self.param.duration.objects),
                 "method": list(self.param.method.objects),
                 "family": list(self.param.family.objects),
-                "x_axis": list(self.param.x_axis.objects)}
+                "x_axis": list(self.param.x_axis.objects),
+                "layout": list(self.param.layout.objects)}
 
 
 def explore_kwargs(s):
