@@ -141,3 +141,33 @@ def test_on_close_of_a_connection_whose_session_is_gone_drops_it_quietly(caplog)
     handler.connection._session = object()
     with pytest.raises(AssertionError, match="session read"):
         WSHandler.on_close(handler)
+
+
+def test_a_message_handled_after_its_connection_lost_the_session_is_dropped_quietly(caplog):
+    """Seen in benchmarks/soak.py: a PATCH-DOC sent just before the page closed, handled after
+    the connection let go of its session; Bokeh's handler asserted and logged a traceback."""
+    from bokeh.server.protocol_handler import ProtocolHandler
+
+    closed.tolerate_detached_sessions()
+    calls = []
+
+    async def patch(message, connection):
+        calls.append(connection)
+        return "work"
+
+    handler = ProtocolHandler.__new__(ProtocolHandler)
+    handler._handlers = {"PATCH-DOC": patch}
+
+    class Msg:
+        msgtype = "PATCH-DOC"
+
+    class Conn:
+        _session = None
+
+    with caplog.at_level("INFO", logger="bokeh.server.rpam_closed"):
+        assert _in_thread(lambda: asyncio.run(ProtocolHandler.handle(handler, Msg(), Conn()))) is None
+    assert calls == [] and any("arrived after its websocket closed" in r.getMessage() for r in caplog.records)
+    live = Conn()
+    live._session = object()  # a connection with its session: handled as before
+    assert _in_thread(lambda: asyncio.run(ProtocolHandler.handle(handler, Msg(), live))) == "work"
+    assert calls == [live]

@@ -7,7 +7,8 @@ message (holoviz/panel#3341). Nothing is wrong: Bokeh drops the connection and r
 session. This hook, installed once on the server's event loop, logs such a task as one
 line; every other unhandled exception still goes to the loop's default handler.
 :func:`tolerate_detached_sessions` does the same for a websocket that closes after its
-session was discarded (Bokeh's ``on_close`` asserts there).
+session was discarded (Bokeh's ``on_close`` asserts there), and for a message handled after
+its websocket closed (Bokeh's message handler asserts there).
 """
 
 from __future__ import annotations
@@ -83,4 +84,28 @@ def tolerate_detached_sessions():
     on_close.__wrapped__ = original
     setattr(on_close, _MARK_CLOSE, True)
     WSHandler.on_close = on_close
+    _tolerate_late_messages()
     return True
+
+
+def _tolerate_late_messages():
+    """A message that the browser sent just before it left can be handled after the
+    websocket has closed and its connection has let go of the session (Bokeh's handler
+    reads ``connection.session``, which asserts, and logs "error handling message" with a
+    traceback: 5 times in 200 sessions of benchmarks/soak.py). Then there is no one to apply
+    it for or answer: drop it with one log line. Idempotent."""
+    from bokeh.server.protocol_handler import ProtocolHandler
+
+    original = ProtocolHandler.handle
+    if getattr(original, _MARK_CLOSE, False):
+        return
+
+    async def handle(self, message, connection):
+        if connection is not None and getattr(connection, "_session", True) is None:
+            log.info("a %s arrived after its websocket closed; dropped", message.msgtype)
+            return None
+        return await original(self, message, connection)
+
+    handle.__wrapped__ = original
+    setattr(handle, _MARK_CLOSE, True)
+    ProtocolHandler.handle = handle
