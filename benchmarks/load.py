@@ -148,6 +148,18 @@ def start_explorer(num_procs, log_path, cpus=None):
     return proc, f"http://127.0.0.1:{port}/"
 
 
+def stop_explorer(proc):
+    """Stop the server and, with --num-procs N, its forked workers (which outlive a
+    terminated parent: left running, they held memory after the benchmark ended)."""
+    for pid in _family(proc.pid)[1:]:
+        try:
+            os.kill(pid, 15)
+        except OSError:
+            pass
+    proc.terminate()
+    proc.wait(15)
+
+
 async def one_session(browser, url, seconds, think, seed, errors, ready, go):
     """Open one session, report it ready, wait for the common start, then run the loop."""
     ctx = await browser.new_context(viewport={"width": 1400, "height": 1000})
@@ -321,8 +333,7 @@ def main(argv=None):
 
             asyncio.run(levels())
         finally:
-            proc.terminate()
-            proc.wait(15)
+            stop_explorer(proc)
     print("target for N = 50: 0 errors and p95 <= 3x the floor")
     return 0
 

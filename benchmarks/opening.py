@@ -175,8 +175,7 @@ def main(argv=None):
                   f"{load.rss_mb(proc.pid):.0f} MB")
             asyncio.run(run(args, url, proc.pid, log_path))
         finally:
-            proc.terminate()
-            proc.wait(15)
+            load.stop_explorer(proc)
     print("targets: <= 0.2 s of server time per session; N = 40 all open within 10 s with 0 errors; "
           "changes meanwhile p95 <= 4x the alone p50")
     return 0
