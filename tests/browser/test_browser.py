@@ -56,8 +56,9 @@ def test_csv_download_is_rpam_solve_for_the_parameters_on_screen(page, server, a
     page.wait_for_function("() => location.search.includes('theta0=30.0')")
     on_screen = {c: widget_value(page, f"rpam-{c}") for c in ("phi", "theta0", "A", "omega", "t_end")}
     link = {k: float(v) for k, v in url_params(page).items() if k in on_screen}
-    for k, v in on_screen.items():  # the boxes show the link's values (to their display digits)
-        assert v == pytest.approx(link[k], rel=1e-12), k
+    for k, v in on_screen.items():  # the boxes show the link's values (to their display digits:
+        shown = 5e-5 if k in ("A", "omega") else 0.0  # A and omega with 4 decimals)
+        assert v == pytest.approx(link[k], rel=1e-12, abs=shown), k
     phi, theta0, A, omega, t_end = (link[k] for k in ("phi", "theta0", "A", "omega", "t_end"))
     with page.expect_download() as dl:
         page.locator(".rpam-download").first.click()
