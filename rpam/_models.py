@@ -44,7 +44,7 @@ def _shearing_coefficient(phi_rad, h=None):
     h = -1 gives back the double-shearing value.
     """
     s = 2.0 * np.sin(phi_rad)
-    with np.errstate(over="ignore", divide="ignore"):  # phi -> 0: c -> inf, refused by the work bound
+    with np.errstate(over="ignore", divide="ignore"):  # phi = 0 (never reaches a solve: phi >= PHI_MIN)
         return 1.0 / s if h is None else -np.asarray(h, dtype=float) / s
 
 
