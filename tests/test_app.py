@@ -419,10 +419,11 @@ def test_every_control_handles_its_browser_changes_and_clicks_held_when_free(ex)
 
 
 #: Bokeh models of a freshly opened session's document (the explorer tab; the other tabs
-#: are built when first shown). Measured 366 after issue 13's cuts (462 before): each model
+#: are built when first shown). Measured 366 after issue 13's cuts (462 before), 342 with one
+#: filter shared by the renderers' views: each model
 #: costs the server about a millisecond to make and serialise (docs/deployment.md), so a
 #: change that adds many should say why and raise this.
-MODEL_BUDGET = 385
+MODEL_BUDGET = 355
 
 
 def _opened():
@@ -468,6 +469,41 @@ def test_the_sessions_document_passes_bokehs_integrity_checks():
     ex._tabs.active = 2
     issues = check_integrity(list(doc.models))
     assert issues.error == [] and issues.warning == []
+
+
+def _document_json():
+    import json
+    import re
+
+    ex, doc = _opened()
+    text = json.dumps(doc.to_json(deferred=False), sort_keys=True)  # binary buffers inline
+    ids = {}  # Bokeh's ids count up per process: number them in order of appearance
+    text = re.sub(r'"(?:__ref:)?p\d+"', lambda m: ids.setdefault(m.group(0), f'"id{len(ids)}"'), text)
+    text = re.sub(r"\b\d{12,}\b", "<python id>", text)  # Panel's link code names objects by id()
+    return re.sub(r'"name": "([A-Za-z]+)\d{5}"', r'"name": "\1#"', text)  # Panel's counted names
+
+
+def test_cached_bokeh_defaults_serialise_the_same_document():
+    """defaults.py remembers Bokeh's immutable property defaults per (property, class): the
+    document of a session is the same JSON with it as with Bokeh's own code, and nothing
+    cached is mutable (so nothing a session could change is shared)."""
+    from rpam_explorer import defaults
+
+    defaults.uninstall()
+    try:
+        plain = _document_json()
+        assert defaults.cache_stable_defaults() and defaults.cache_stable_defaults()
+        first = _document_json()  # fills the cache
+        again = _document_json()  # reads it
+        assert len(defaults.cached_values()) > 500
+        assert all(isinstance(v, (type(None), bool, int, float, str, tuple))
+                   for v in defaults.cached_values())
+        for other in (first, again):  # (pytest's diff of two 0.2 MB strings takes minutes)
+            if other != plain:
+                k = next(k for k, (a, b) in enumerate(zip(plain, other)) if a != b)
+                pytest.fail(f"differs at {k}: {plain[k - 200:k + 100]!r} / {other[k - 200:k + 100]!r}")
+    finally:
+        defaults.cache_stable_defaults()
 
 
 def test_pi_multiples_are_shown_beside_A_and_omega(ex):

@@ -9,7 +9,7 @@ ranges are never rebuilt, so a user's zoom is kept until they press reset.
 from __future__ import annotations
 
 import numpy as np
-from bokeh.models import (ColumnDataSource, CustomJS, HoverTool, Legend, LegendItem, Line,
+from bokeh.models import (AllIndices, ColumnDataSource, CustomJS, HoverTool, Legend, LegendItem, Line,
                           MultiLine, Patches, Scatter, Span, Title, UnionRenderers, VStrip)
 from bokeh.palettes import Blues256, Greens256, Oranges256, Purples256, linear_palette
 from bokeh.plotting import figure
@@ -362,6 +362,7 @@ class Figures:
         self.span_i = Span(location=0, dimension="height", line_color="#999999", line_dash="dotted")
         self.theta.add_layout(self.span_theta)
         self.dev.add_layout(self.span_i)
+        self._share_filter()
         # --- "no real solution" and other notes, drawn on the plots themselves ---
         self.note_theta = Title(text="", text_font_size="11px", text_color="#8b0000",
                                 text_font_style="normal")
@@ -369,6 +370,15 @@ class Figures:
                             text_font_style="normal")
         self.theta.add_layout(self.note_theta, "above")
         self.dev.add_layout(self.note_i, "above")
+
+    def _share_filter(self):
+        """One "all indices" filter for every renderer's view (each view is its own, see
+        legend_stand_in; the filter holds no state, and each view would otherwise make one
+        of its own: 31 Bokeh models of a session's ~370)."""
+        self._all_indices = shared = AllIndices()
+        for fig in (self.strain, self.theta, self.dev):
+            for r in fig.renderers:
+                r.view.filter = shared  # set before it is read: no default filter is made
 
     def _cds(self, data, **kw):
         return ColumnDataSource(data, selection_policy=self._policy, **kw)
