@@ -238,14 +238,17 @@ def _write_rows(buf, cols, lead=None):
     buf.write("\n")
 
 
-def write_text_atomic(path, text):
-    """Write ``text`` to ``path`` through a temporary file in the same folder, then rename."""
+def write_atomic(path, write, *, binary=False, suffix=""):
+    """Call ``write(fh)`` on a temporary file beside ``path`` (named ``.NAME.PID.tmp`` +
+    ``suffix``), fsync, then rename it onto ``path``. On any failure the temporary goes and
+    nothing is left under ``path``; an OSError names ``path``, not the temporary. Returns
+    ``path``."""
     path = os.fspath(path)
     folder = os.path.dirname(os.path.abspath(path))
-    tmp = os.path.join(folder, f".{os.path.basename(path)}.{os.getpid()}.tmp")
+    tmp = os.path.join(folder, f".{os.path.basename(path)}.{os.getpid()}.tmp{suffix}")
     try:
-        with open(tmp, "w", encoding="utf-8", newline="\n") as fh:
-            fh.write(text)
+        with (open(tmp, "wb") if binary else open(tmp, "w", encoding="utf-8", newline="\n")) as fh:
+            write(fh)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
@@ -258,6 +261,12 @@ def write_text_atomic(path, text):
             # name the file the user asked for, not our temporary one
             raise OSError(exc.errno, exc.strerror or str(exc), path) from exc
         raise
+    return path
+
+
+def write_text_atomic(path, text):
+    """Write ``text`` to ``path`` through a temporary file in the same folder, then rename."""
+    write_atomic(path, lambda fh: fh.write(text))
 
 
 @dataclass(frozen=True, eq=False)
