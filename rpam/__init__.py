@@ -10,8 +10,23 @@ The whole public surface is listed in ``__all__``.
 
 __version__ = "0.1.0"
 
+from ._animate import animate, render_frame
 from ._analysis import Response, classify, mean_deviation, rotation_of, window_mean_i
 from ._calibrate import Calibration, CalibrationGrid, calibrate_grid, calibrate_h
+from ._element import (
+    SQUARE,
+    DeformationGradient,
+    ElementFrames,
+    MohrCircle,
+    StressState,
+    characteristics,
+    coulomb_points,
+    deformation_gradient,
+    element_frames,
+    face_point,
+    mohr_circle,
+    stress_state,
+)
 from ._explore import Exploration, band_deviation, depends_on, explore, state_at, t_end_for_rotation
 from ._flows import FLOWS, Flow, RPAMFlow, SimpleShearFlow
 from ._lockmap import (
@@ -44,6 +59,21 @@ from ._presets import PRESETS, get_preset
 from ._reproduce import reproduce
 from ._result import BatchResult, Result, read_csv
 from ._solve import DEFAULTS, solve, solve_batch
+from ._tours import (
+    TOURS,
+    Claim,
+    ClaimSpec,
+    Tour,
+    TourError,
+    TourStep,
+    evaluate,
+    evaluate_tour,
+    explore_step,
+    get_tour,
+    load_tours,
+    step_explore_kwargs,
+    step_parameters,
+)
 from ._validate import EULER_STABILITY_LIMIT, LIMITS, PHI_MIN, ParameterError
 
 __all__ = [
@@ -102,4 +132,31 @@ __all__ = [
     "t_end_for_rotation",
     "band_deviation",
     "depends_on",
+    "deformation_gradient",
+    "DeformationGradient",
+    "stress_state",
+    "StressState",
+    "characteristics",
+    "face_point",
+    "mohr_circle",
+    "MohrCircle",
+    "coulomb_points",
+    "element_frames",
+    "ElementFrames",
+    "SQUARE",
+    "TOURS",
+    "Tour",
+    "TourStep",
+    "ClaimSpec",
+    "Claim",
+    "TourError",
+    "get_tour",
+    "load_tours",
+    "evaluate",
+    "evaluate_tour",
+    "step_parameters",
+    "step_explore_kwargs",
+    "explore_step",
+    "animate",
+    "render_frame",
 ]
