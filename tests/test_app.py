@@ -445,12 +445,14 @@ def test_hidden_tabs_are_built_when_first_shown():
     ex, doc = _opened()
     names = lambda: {m.name for m in doc.models}  # noqa: E731
     labels = lambda: [getattr(m, "label", None) for m in doc.models]  # noqa: E731
-    assert ex.lockmap is None and ex.calibration is None
+    assert ex.lockmap is None and ex.calibration is None and ex.element is None
     assert "fig-lockmap" not in names() and "Calibrate h (rpam.calibrate_h)" not in labels()
-    ex._tabs.active = 2  # Calibrate h
+    assert "fig-element" not in names() and "element-frames" not in names()
+    ex._tabs.active = 3  # Calibrate h
     assert ex.calibration is not None and ex.lockmap is None
     assert "Calibrate h (rpam.calibrate_h)" in labels()  # now in the document
-    ex._tabs.active = 1  # Lock map
+    ex._tabs.active = 2  # Lock map
+    assert ex.element is None
     assert ex.lockmap is not None and "fig-lockmap" in names()
     p = rpam.where("revised-double-shearing", phi=35.0, h=2.0, A=ex.state.A, omega=ex.state.omega)
     assert p.a in ex.lockmap.figure.src_points.data["a"]
@@ -465,8 +467,8 @@ def test_the_sessions_document_passes_bokehs_integrity_checks():
     from bokeh.core.validation import check_integrity
 
     ex, doc = _opened()
-    ex._tabs.active = 1
-    ex._tabs.active = 2
+    for tab in (1, 2, 3):
+        ex._tabs.active = tab
     issues = check_integrity(list(doc.models))
     assert issues.error == [] and issues.warning == []
 
@@ -529,3 +531,30 @@ def test_projector_layout_puts_the_two_curve_plots_side_by_side(ex):
     ex.state.layout = "full"
     assert [p.object for p in top.objects] == [ex.figures.strain, ex.figures.theta]
     assert ex.figures.theta.height == 380 and ex.curves.show_controls.value
+
+
+def test_a_guided_tour_makes_each_steps_settings_and_shows_rpams_claim(ex):
+    """The tour panel is one button until pressed; each step's settings reach the session
+    state and the plots, and its claim is rpam.evaluate's, with rpam's numbers."""
+    import html
+
+    from rpam_explorer.tours_view import explorer_settings
+
+    tp = ex.curves.tours
+    assert not tp._built
+    tp.button.clicks += 1  # shows the tour (built now) and starts the first
+    assert tp._built and tp.area.visible
+    tour = rpam.get_tour(tp.pick.value)
+    for k, step in enumerate(tour.steps):
+        claim = tp.go(k)
+        want = explorer_settings(step)
+        for name, value in want.items():
+            got = getattr(ex.state, name)
+            assert (list(got) if name == "models" else got) == value, (step.title, name)
+        assert claim.holds and claim.text == rpam.evaluate(step).text
+        assert html.escape(claim.text) in tp.text.object
+        assert f"step {k + 1} of {len(tour.steps)}" in tp.text.object
+    assert tp.next.disabled and not tp.back.disabled
+    tp.start("fig2b")
+    assert ex.state.family == "phi" and ex.view.family == "phi"
+    assert tp.back.disabled

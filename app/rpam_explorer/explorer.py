@@ -24,6 +24,7 @@ from . import browser, faults, gcpolicy, query
 from .calibration_view import CalibrationView
 from .controls import Controls
 from .curves import CurvesView, preset_caption
+from .element_view import ElementView
 from .lockmap_view import LockMapView
 from .plots import MODEL_ORDER
 from .state import (CURSOR_STEPS, DEFAULT_VALUES, INPUTS, RESET, VIEW_SETTINGS, SessionState,
@@ -35,7 +36,8 @@ log = logging.getLogger(__name__)
 #: Delay of the text outputs after the last change [ms] (the plots are not delayed).
 TEXT_DELAY_MS = 120
 #: The tabs after the first, built when first shown: (title, attribute, class).
-LAZY_TABS = (("Lock map", "lockmap", LockMapView), ("Calibrate h", "calibration", CalibrationView))
+LAZY_TABS = (("Element", "element", ElementView), ("Lock map", "lockmap", LockMapView),
+             ("Calibrate h", "calibration", CalibrationView))
 
 
 class Explorer(pn.viewable.Viewer):
@@ -48,12 +50,14 @@ class Explorer(pn.viewable.Viewer):
         self._tabs = None  # the layout, once built
         self._pending = None  # the scheduled text update, if any
         self._busy = False
-        self.curves = CurvesView(self.apply_preset)
+        self.curves = CurvesView(self.apply_preset, self.apply_settings)
         self.controls = Controls(self.state, self._csv_download)
         self.controls.widgets["csv_model"].param.watch(
             lambda e: setattr(self.controls.download, "filename", self._csv_filename()), "value")
-        self.lockmap = None  # built when its tab is first shown
+        self.element = None  # built when its tab is first shown
+        self.lockmap = None
         self.calibration = None
+        self._element_stale = False
         self._lazy_cols = {}
         if session_args is None and served():
             session_args = pn.state.session_args
@@ -126,6 +130,7 @@ class Explorer(pn.viewable.Viewer):
             faults.maybe_fault("publish", view.params["phi"])
             self._view = view
             self.curves.plots(view, self._cursor_time(), self.state.x_axis)
+            self._update_element()
             self._later(self._publish_text)
 
     def _publish_text(self):
@@ -138,6 +143,17 @@ class Explorer(pn.viewable.Viewer):
         self._update_url()
         if self.lockmap is not None:
             self.lockmap.update()
+
+    def _update_element(self):
+        """New frames for the element view, if it exists: at once while its tab is shown,
+        else when the tab is next shown (its frames are the largest message of a change)."""
+        if self.element is None:
+            return
+        if self._tabs is not None and self._tab_attr(self._tabs.active) != "element":
+            self._element_stale = True
+            return
+        self._element_stale = False
+        self.element.update(self._view, self.state.cursor)
 
     def _later(self, fn):
         """Run ``fn`` once the settings have been still for TEXT_DELAY_MS (at once when not
@@ -292,13 +308,23 @@ class Explorer(pn.viewable.Viewer):
             update["family_values"] = ", ".join(f"{v:g}" for v in p["values"])
         else:
             update["family"] = "none"
+        ok = self.apply_settings(update)
+        self.curves.caption.object = preset_caption(p)
+        return ok
+
+    def apply_settings(self, settings):
+        """Set the session's settings ``settings`` (a preset's, a guided tour step's) with one solve."""
+        view_only = {k: v for k, v in settings.items() if k in VIEW_SETTINGS}
+        inputs = {k: v for k, v in settings.items() if k not in VIEW_SETTINGS}
         self._busy = True
         try:
-            self.state.param.update(**update)
+            self.state.param.update(**inputs)
         finally:
             self._busy = False
         ok = self._solve()
-        self.curves.caption.object = preset_caption(p)
+        if view_only:
+            self.state.param.update(**view_only)
+        self.curves.caption.object = ""
         return ok
 
     # --- the tabs built when first shown ------------------------------------------------------
@@ -310,6 +336,12 @@ class Explorer(pn.viewable.Viewer):
             cls = {a: c for _, a, c in LAZY_TABS}[attr]
             view = cls(self.state)
             setattr(self, attr, view)
+            if attr == "element":
+                view.start_at(self.state.cursor)
+                view.update(self._view, self.state.cursor)
+                # the explorer's time cursor moves the element's too (in the browser; the
+                # element's own cursor and play button go nowhere else)
+                self.controls.widgets["cursor"].jslink(view.figures.slider, value="value")
             col = self._lazy_cols.get(attr)
             if col is not None:
                 col.objects = [view.panel()]
@@ -319,9 +351,18 @@ class Explorer(pn.viewable.Viewer):
         """rpam.calibrate_h for the current settings (the calibration view, built if needed)."""
         return self.build("calibration").calibrate()
 
+    @staticmethod
+    def _tab_attr(index):
+        return LAZY_TABS[index - 1][1] if index >= 1 else None
+
     def _on_tab(self, event):
-        if event.new >= 1:
-            self.build(LAZY_TABS[event.new - 1][1])
+        attr = self._tab_attr(event.new)
+        if attr is not None:
+            built = getattr(self, attr) is not None
+            self.build(attr)
+            if attr == "element" and built and self._element_stale:
+                self._element_stale = False
+                self.element.update(self._view, self.state.cursor)
 
     # --- errors and the session's end ---------------------------------------------------------
     def _on_callback_error(self, exc):
@@ -345,6 +386,8 @@ class Explorer(pn.viewable.Viewer):
         gcpolicy.session_closed()
         if self.calibration is not None:
             self.calibration.release()
+        if self.element is not None:
+            self.element.release()
         self.lockmap = None
         self.curves.release()
         if self._tabs is not None:
