@@ -15,6 +15,7 @@ import panel as pn
 import rpam
 
 from .plots import Figures, family_text
+from .tours_view import TourPanel
 from .workarounds import one_message
 
 #: Presets offered (the paper's figure set-ups of rpam.PRESETS), in the paper's order.
@@ -39,8 +40,9 @@ def preset_caption(p):
 class CurvesView:
     """The curves of one session, with its readouts and preset buttons."""
 
-    def __init__(self, apply_preset):
+    def __init__(self, apply_preset, apply_settings=None):
         self.figures = Figures()
+        self.tours = TourPanel(apply_settings) if apply_settings is not None else None
         self.notes = pn.pane.Alert("", alert_type="warning", visible=False, margin=(0, 10),
                                    css_classes=["rpam-notes"])
         self.caption = pn.pane.Markdown("", css_classes=["rpam-caption"], margin=(0, 10))
@@ -123,9 +125,10 @@ class CurvesView:
         one_message(self.show_controls)
         presets = pn.Column(
             pn.FlexBox(pn.pane.Markdown("**Presets — the paper's figures:**", margin=(0, 10)),
-                       pn.Row(*self.preset_buttons), w["layout"], self.show_controls,
+                       pn.Row(*self.preset_buttons), *([self.tours.button] if self.tours else []),
+                       w["layout"], self.show_controls,
                        flex_wrap="wrap", align_items="center", sizing_mode="stretch_width"),
-            self.caption,
+            self.caption, *([self.tours.area] if self.tours else []),
         )
         return pn.Column(
             self._title, presets, m["url"], m["other"], self.notes,
