@@ -13,7 +13,9 @@ Starts the explorer as the README does (python -m app.serve), opens it in Debian
       to the next animation frame (the element's sources are written synchronously in the
       page, and Bokeh paints in that frame);
   (3) presses ▶ for --play-s seconds and counts the distinct frames painted per second;
-  (4) counts the websocket frames the page sent during (2) and (3).
+  (4) counts the websocket frames the page sent during (2) and (3);
+  (5) with --gif: a second session's φ changes (slider -> new data repainted, as
+      benchmarks/latency.py) alone, then while the first session's "Make GIF" renders.
 Targets (issue 14): repaint p50 <= 20 ms, play >= 30 frames/s, 0 messages while the cursor
 moves. Never run by the test suite.
 """
@@ -25,7 +27,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from latency import ARGS, CHROMIUM, start_explorer, stats  # noqa: E402
+from latency import ARGS, CHROMIUM, DRIVE, start_explorer, stats  # noqa: E402
 
 ALL = "?models=double-shearing,revised-double-shearing,cosserat,coaxial,free-rotating"
 
@@ -93,6 +95,7 @@ def main(argv=None):
     ap.add_argument("--moves", type=int, default=60, help="cursor moves measured (default 60)")
     ap.add_argument("--play-s", type=float, default=4.0, help="seconds of play (default 4)")
     ap.add_argument("--query", default=ALL, help="explorer link query (default: all five models)")
+    ap.add_argument("--gif", action="store_true", help="also measure another session while a GIF renders")
     args = ap.parse_args(argv)
     from playwright.sync_api import sync_playwright
 
@@ -116,6 +119,9 @@ def main(argv=None):
             frames, ms, _ = page.evaluate(PLAY, args.play_s * 1000.0)
             page.wait_for_timeout(500)
             n_sent = len(sent) - n0
+            gif = None
+            if args.gif:
+                gif = measure_gif(browser, page, url)
             browser.close()
     finally:
         proc.terminate()
@@ -131,7 +137,57 @@ def main(argv=None):
     print(f"  play: {frames} frames in {ms / 1000:.2f} s = {fps:.1f} frames/s   (target >= 30)")
     print(f"  websocket messages sent by the page while the element cursor moved and played: {n_sent}"
           "   (target 0)")
+    if gif is not None:
+        alone, during, gif_s = gif
+        a50, a95 = stats(alone)
+        d50, d95 = stats(during)
+        print(f"another session's φ change -> repaint, ms: alone p50 {a50:.1f} p95 {a95:.1f};"
+              f" while a GIF renders ({gif_s:.1f} s) p50 {d50:.1f} p95 {d95:.1f}"
+              f"  (p50 ratio {d50 / a50:.2f}, {len(during)} changes)")
     return 0
+
+
+DEEP_TEXT = """(el) => {
+  const out = [];
+  const walk = (n) => { if (n.shadowRoot) walk(n.shadowRoot);
+    for (const c of n.childNodes) { if (c.nodeType === 3) out.push(c.textContent); else if (c.nodeType === 1) walk(c); } };
+  walk(el);
+  return out.join(' ');
+}"""
+
+WATCH = [[f"{plot}-{m}", "data"] for plot in ("theta", "i")
+         for m in ("double-shearing", "revised-double-shearing")]
+
+
+def measure_gif(browser, page, url):
+    """Another session's phi changes alone, then while ``page`` makes its GIF."""
+    import time
+
+    other = browser.new_page(viewport={"width": 1500, "height": 1100})
+    other.goto(url + "?models=double-shearing,revised-double-shearing")
+    other.wait_for_function(READY, timeout=60000)
+    other.wait_for_timeout(1000)
+    slider = {"start": 0.5, "end": 90}
+    values = [35.0 - 0.5 * (k + 1) for k in range(25)]
+    alone = other.evaluate(DRIVE, [slider, WATCH, values])[5:]
+    page.bring_to_front()
+    page.locator(".rpam-gif-make button").first.click()
+    t0 = time.monotonic()
+    page.locator(".rpam-gif-progress").first.wait_for(state="visible", timeout=10000)
+    during = []
+    other.bring_to_front()
+    k = 0
+    while True:
+        status = page.locator(".rpam-gif-status").first.evaluate(DEEP_TEXT)
+        ready = "GIF ready" in status
+        if (ready and k > 0) or time.monotonic() - t0 > 300:
+            break
+        vals = [20.0 + 0.5 * ((k + j) % 20) for j in range(5)]
+        during += other.evaluate(DRIVE, [slider, WATCH, vals])
+        k += 5
+    gif_s = time.monotonic() - t0
+    other.close()
+    return alone, during, gif_s
 
 
 if __name__ == "__main__":

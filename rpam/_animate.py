@@ -566,14 +566,16 @@ def render_frame(source, t=0.0, *, size=DEFAULT_SIZE, **solve_kwargs):
         scene.close()
 
 
-def _iter_frames(results, size, frames):
-    """The animation's frames as RGB arrays, one at a time."""
+def _iter_frames(results, size, frames, progress=None):
+    """The animation's frames as RGB arrays, one at a time (``progress(k, n)`` after each)."""
     times = frame_times(results, frames)
     scene = _Scene(results, size)
     try:
         fr = element_frames(results, times, phi=scene.phi, extent=_EXTENT)
         for k in range(len(fr)):
             yield scene.draw(fr, k)
+            if progress is not None:
+                progress(k + 1, len(fr))
     finally:
         scene.close()
 
@@ -657,7 +659,7 @@ def _write_gif(fh, frames, fps):
 
 
 def animate(source, out, *, fps=DEFAULT_FPS, frames=DEFAULT_FRAMES, size=DEFAULT_SIZE, t=None,
-            **solve_kwargs):
+            progress=None, **solve_kwargs):
     """Write the animation of a solution as a GIF, or one of its frames as a PNG.
 
     Parameters
@@ -682,6 +684,8 @@ def animate(source, out, *, fps=DEFAULT_FPS, frames=DEFAULT_FRAMES, size=DEFAULT
     t : float, optional
         With a ``.png``: the frame's time [s] within the solution's span (default 0, the GIF's
         first frame). Refused with a ``.gif``.
+    progress : callable, optional
+        ``progress(k, n)`` after each of the n frames of a GIF is drawn (k = 1..n).
     **solve_kwargs
         With a model name: the settings of :func:`rpam.solve`.
 
@@ -708,4 +712,4 @@ def animate(source, out, *, fps=DEFAULT_FPS, frames=DEFAULT_FRAMES, size=DEFAULT
         rgb = render_frame(results, t, size=size)
         return _write_atomic(out, lambda fh: _write_png(fh, rgb))
     frame_times(results, frames)  # refuse more frames than samples before a file is opened
-    return _write_atomic(out, lambda fh: _write_gif(fh, _iter_frames(results, size, frames), fps))
+    return _write_atomic(out, lambda fh: _write_gif(fh, _iter_frames(results, size, frames, progress), fps))

@@ -261,3 +261,11 @@ def test_help_names_units_and_import_rpam_stays_light(capsys):
             "print(sorted(m for m in sys.modules if m.split('.')[0] in ('matplotlib', 'PIL')))")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert p.returncode == 0 and p.stdout.strip() == "[]", p.stderr
+
+
+def test_animate_reports_its_progress_frame_by_frame(tmp_path):
+    seen = []
+    out = tmp_path / "p.gif"
+    rpam.animate("double-shearing", out, frames=4, size=(300, 200), phi=35.0,
+                 progress=lambda k, n: seen.append((k, n)))
+    assert seen == [(1, 4), (2, 4), (3, 4), (4, 4)] and out.exists()

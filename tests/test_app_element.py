@@ -113,3 +113,29 @@ def test_the_browser_writes_are_not_synced_back(ex):
     assert not f.slider.syncable and not f.play.syncable and not f.caption.syncable
     for src, _ in f.show_frame.args["targets"]:
         assert not src.syncable, src.name
+
+
+def test_make_gif_renders_in_a_worker_process_with_progress(ex, tmp_path):
+    """The GIF of the session's settings is made by rpam.animate in another process (not on
+    the server's event loop), within the caps, with its progress readable meanwhile."""
+    from PIL import Image
+    from rpam_explorer import gif
+
+    ex.state.param.update(models=["double-shearing", "free-rotating"], t_end=10.0)
+    maker = ex.element.gif
+    try:
+        assert maker.start(ex.view)
+        assert not maker.start(ex.view)  # one at a time per session
+        import time
+        deadline = time.monotonic() + 120
+        while not maker.poll():
+            assert time.monotonic() < deadline
+            time.sleep(0.2)
+        assert maker.data and not maker.download.disabled and "GIF ready" in maker.status.object
+        path = tmp_path / "a.gif"
+        path.write_bytes(maker._file().read())
+        with Image.open(path) as im:
+            assert im.n_frames == gif.MAX_FRAMES and im.size == gif.GIF_SIZE
+        assert maker.future.result() == maker.data
+    finally:
+        gif.shutdown()

@@ -26,8 +26,10 @@ from bokeh.plotting import figure
 import rpam
 from rpam._element import axis_segments
 
+from .gif import GifMaker
 from .plots import COLOURS, MODEL_ORDER
 from .state import CURSOR_STEPS
+from .workarounds import one_message
 
 #: Models with a stress cross (the free-rotating band is drawn as its wedge).
 CROSS_MODELS = tuple(m for m in MODEL_ORDER if m != "free-rotating")
@@ -316,6 +318,9 @@ class ElementView(param.Parameterized):
         self._view = None
         self._frames = None
         self._layout = None
+        self.gif = GifMaker()
+        self.gif.button.on_click(lambda e: self.gif.start(self._view))
+        one_message(self.gif.button)
         self.param.watch(lambda e: self.update(self._view), "pick")
 
     def start_at(self, cursor):
@@ -385,12 +390,13 @@ class ElementView(param.Parameterized):
             self._layout = pn.Column(
                 pn.pane.Markdown(INTRO, margin=(0, 10)),
                 pn.Row(self.pick_widget, pn.pane.Bokeh(f.layout())),
-                self.key, self.note,
+                self.key, self.note, self.gif.panel(),
                 pn.Row(pn.pane.Bokeh(f.element), pn.Column(pn.pane.Bokeh(f.stress), pn.pane.Bokeh(f.rate))),
                 sizing_mode="stretch_width")
         return self._layout
 
     def release(self):
+        self.gif.release()
         self._view = None
         self._frames = None
         f = self.figures

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from playwright.sync_api import expect
 
 import rpam
 from pagekit import data, open_page
@@ -91,4 +92,20 @@ def test_the_element_view_draws_rpams_element_and_moves_without_the_server(page,
     page.wait_for_function("() => Bokeh.documents[0].get_model_by_name('element-cursor').value === 120",
                            timeout=5000)
     page.screenshot(path=str(artifacts / "element-view.png"), full_page=True)
+    assert watch.errors == [] and watch.external() == []
+
+
+def test_make_and_download_the_gif_of_the_element(page, server, tmp_path):
+    from PIL import Image
+
+    watch = open_element(page, server, "?models=revised-double-shearing&t_end=10")
+    page.locator(".rpam-gif-make button").first.click()
+    page.locator(".rpam-gif-progress").first.wait_for(state="visible", timeout=10000)
+    expect(page.locator(".rpam-gif-status").first).to_contain_text("GIF ready", timeout=120000)
+    with page.expect_download(timeout=30000) as dl:
+        page.locator(".rpam-gif-download a, .rpam-gif-download button").first.click()
+    path = tmp_path / "element.gif"
+    dl.value.save_as(path)
+    with Image.open(path) as im:
+        assert im.n_frames == 120
     assert watch.errors == [] and watch.external() == []
