@@ -19,7 +19,8 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
 RUN useradd --no-create-home --home-dir /tmp --uid 10001 --shell /usr/sbin/nologin rpam
 
 WORKDIR /srv/rpam
-# the project, installed with pip (with the app's extra: panel, bokeh, param, holoviews)
+# the project, installed with pip (with the app's extra: panel, bokeh, param, holoviews,
+# matplotlib for the Element tab's GIFs)
 COPY pyproject.toml README.md LICENSE ./
 COPY rpam ./rpam
 RUN pip install ".[app]"
@@ -30,8 +31,9 @@ USER rpam
 # Run time writes only under /tmp, so the root filesystem can be read-only (--read-only
 # --tmpfs /tmp). Measured by serving sessions on a read-only tree: the one writer is numba's
 # compile cache (if even /tmp is unwritable it compiles in memory); Panel and Bokeh write
-# nothing, matplotlib is not installed; HOME and the XDG dirs point at /tmp in case a library
-# looks for a cache or config there.
+# nothing; matplotlib (a GIF of the Element tab, drawn in a worker process) keeps its font
+# cache in MPLCONFIGDIR and the GIF's temporary files in /tmp; HOME and the XDG dirs point
+# at /tmp in case a library looks for a cache or config there.
 ENV HOME=/tmp \
     XDG_CACHE_HOME=/tmp/.cache \
     XDG_CONFIG_HOME=/tmp/.config \
