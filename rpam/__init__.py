@@ -43,6 +43,7 @@ from ._lockmap import (
     mean_i_ab,
     reduction,
     rotation_number,
+    sin_phi_star,
     where,
 )
 from ._models import (
@@ -54,6 +55,7 @@ from ._models import (
     free_rotating,
     get_model,
     revised_double_shearing,
+    volumetric_rate,
 )
 from ._presets import PRESETS, get_preset
 from ._reproduce import reproduce
@@ -102,6 +104,7 @@ __all__ = [
     "revised_double_shearing",
     "free_rotating",
     "cosserat",
+    "volumetric_rate",
     "window_mean_i",
     "rotation_of",
     "mean_deviation",
@@ -113,6 +116,7 @@ __all__ = [
     "CalibrationGrid",
     "reproduce",
     "reduction",
+    "sin_phi_star",
     "h_from_a",
     "RotationNumber",
     "rotation_number",

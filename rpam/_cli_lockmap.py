@@ -24,6 +24,8 @@ def add_parser(sub):
                    help="double-shearing or revised-double-shearing: print where it sits")
     p.add_argument("--phi", type=float, help="with --where: angle of internal friction [deg]")
     p.add_argument("--h", type=float, help="with --where revised-double-shearing: h [-]")
+    p.add_argument("--chi", type=float, help="with --where: angle of dilatancy [deg], 0 <= chi < phi "
+                   "(enters through a; the (a, b) map is the same for every chi)")
     p.add_argument("--A", type=float, dest="A",
                    help=f"with --where: RPAM rate amplitude [1/s] (default: {fmt_default(DEFAULTS['A'])})")
     p.add_argument("--omega", type=float,
@@ -47,7 +49,7 @@ def add_parser(sub):
 def run(args):
     if args.where:
         return _run_where(args)
-    for name in ("phi", "h", "A", "omega"):
+    for name in ("phi", "h", "A", "omega", "chi"):
         if getattr(args, name) is not None:
             flag = "--" + name
             raise ParameterError(flag, getattr(args, name), "only with --where MODEL")
@@ -75,8 +77,9 @@ def _run_where(args):
     if args.phi is None:
         raise ParameterError("phi", None, "required with --where: " + describe("phi"))
     p = where(args.where, phi=args.phi, h=args.h, A=args.A, omega=args.omega,
-              theta0=args.theta0, window=tuple(args.window))
+              theta0=args.theta0, window=tuple(args.window), chi=args.chi)
     h = "" if p.h is None else f", h = {p.h:g}"
+    h += "" if p.chi is None else f", chi = {p.chi:g} deg"
     lines = [
         f"model: {p.model} (phi = {p.phi:g} deg{h}, A = {p.A:.6g} 1/s, omega = {p.omega:.6g} rad/s)",
         f"a = {p.a:.6f}",

@@ -25,6 +25,9 @@ def add_parser(sub):
                    "(required except for coaxial)")
     p.add_argument("--h", type=float, help="revised double-shearing parameter [-], h >= 0 "
                    "(-1 gives back double-shearing)")
+    p.add_argument("--chi", type=float, help="angle of dilatancy [deg], 0 <= chi < phi, for double-shearing, "
+                   "revised-double-shearing and cosserat: adds the volumetric rate D_v_per_s and strain "
+                   "eps_v (eq 17a; dilation positive) to the CSV (default: none, incompressible)")
     p.add_argument("--theta0", type=float, default=45.0,
                    help="initial stress axis angle theta_T^0 [deg] (default: 45)")
     p.add_argument("--A", type=float, dest="A",
@@ -60,6 +63,7 @@ def run(args):
         dt=args.dt,
         flow=args.flow,
         gamma_dot=args.gamma_dot,
+        chi=args.chi,
     )
     text = r.to_csv()
     if args.output:

@@ -141,7 +141,25 @@ def _field(A, omega):
     return A, omega, b
 
 
-def reduction(model, *, phi, h=None, A=None, omega=None):
+def _chi_value(chi, phi):
+    """chi [deg] checked against phi (0 <= chi < phi), or 0.0 for None."""
+    if chi is None:
+        return 0.0
+    chi = V.in_range("chi", chi)
+    if not chi < phi:
+        raise ParameterError("chi", chi, f"0 <= chi < phi (here phi = {phi:g}) [deg]")
+    return chi
+
+
+def sin_phi_star(phi, chi=None):
+    """sin(phi*) = sin(phi - chi) / cos(chi): the dilatant rate equations (17b), (25b) are
+    the incompressible ones (18b), (26b) with sin(phi) replaced by it (docs/theory.md §5).
+    Angles [deg]; chi None or 0 gives sin(phi)."""
+    c = math.radians(_chi_value(chi, phi))
+    return math.sin(math.radians(phi) - c) / math.cos(c)
+
+
+def reduction(model, *, phi, h=None, A=None, omega=None, chi=None):
     """The reduced numbers (a, b) of a rate model under the designed field.
 
     Parameters
@@ -157,12 +175,15 @@ def reduction(model, *, phi, h=None, A=None, omega=None):
         Rate amplitude of the RPAM field [1/s], default 0.04 pi (section 4).
     omega : float, optional
         Angular rate of the field [rad/s], 0 < omega, default 0.1 pi (section 4).
+    chi : float, optional
+        Angle of dilatancy [deg], 0 <= chi < phi (eqs 17b, 25b); default none (chi = 0).
 
     Returns
     -------
     (a, b) : (float, float)
         b = A / omega [-], the radius of the strain circle (13); a [-] the coupling:
-        b h / sin(phi) (revised, from eq 30) or -b / sin(phi) (double-shearing, eq 28).
+        b h / sin(phi) (revised, from eq 30) or -b / sin(phi) (double-shearing, eq 28);
+        with chi, sin(phi) becomes sin(phi - chi) / cos(chi) (:func:`sin_phi_star`).
 
     Notes
     -----
@@ -189,7 +210,7 @@ def reduction(model, *, phi, h=None, A=None, omega=None):
     elif h is not None:
         raise ParameterError("h", h, "only with model 'revised-double-shearing'")
     _, _, b = _field(A, omega)
-    s = math.sin(math.radians(phi))
+    s = math.sin(math.radians(phi)) if chi is None else sin_phi_star(phi, chi)
     a = (b * h if spec.uses_h else -b) / s
     if abs(a) > A_MAX:
         raise ParameterError(
@@ -659,6 +680,8 @@ class LockPoint:
         i [deg] averaged over ``window`` from theta_T^0 = ``theta0``.
     theta0 : float
     window : (float, float)
+    chi : float or None
+        Angle of dilatancy [deg] (None: incompressible).
     """
 
     model: str
@@ -675,6 +698,7 @@ class LockPoint:
     mean_i: float
     theta0: float
     window: tuple
+    chi: float | None = None
 
     @property
     def state(self):
@@ -682,7 +706,7 @@ class LockPoint:
         return "locked" if self.locked else "slipping"
 
 
-def where(model, *, phi, h=None, A=None, omega=None, theta0=45.0, window=LOCK_WINDOW):
+def where(model, *, phi, h=None, A=None, omega=None, theta0=45.0, window=LOCK_WINDOW, chi=None):
     """Where a model and its parameters sit on the lock map: (a, b), rho, locked, mean i.
 
     Parameters
@@ -698,6 +722,9 @@ def where(model, *, phi, h=None, A=None, omega=None, theta0=45.0, window=LOCK_WI
         theta_T^0 [deg] of the mean i, default 45.
     window : (float, float)
         Rotation window [deg] of the mean i, default 120 to 720.
+    chi : float, optional
+        Angle of dilatancy [deg], 0 <= chi < phi: it enters through a only
+        (:func:`reduction`); the map itself, in (a, b), is the same for every chi.
 
     Returns
     -------
@@ -714,7 +741,7 @@ def where(model, *, phi, h=None, A=None, omega=None, theta0=45.0, window=LOCK_WI
     """
     from ._models import get_model
 
-    a, b = reduction(model, phi=phi, h=h, A=A, omega=omega)
+    a, b = reduction(model, phi=phi, h=h, A=A, omega=omega, chi=chi)
     A, omega, _ = _field(A, omega)
     theta0 = V.in_range("theta0", theta0)
     window = _window_value(window)
@@ -728,5 +755,5 @@ def where(model, *, phi, h=None, A=None, omega=None, theta0=45.0, window=LOCK_WI
         A=A, omega=omega,
         a=a, b=b, rho=float(rho), rho_err=float(err), a_c=lock_boundary(b),
         locked=bool(rho == 0.0), mean_i=math.degrees(0.25 * math.pi - 0.5 * mu),
-        theta0=theta0, window=window,
+        theta0=theta0, window=window, chi=None if chi is None else float(chi),
     )

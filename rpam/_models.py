@@ -25,6 +25,7 @@ __all__ = [
     "revised_double_shearing",
     "free_rotating",
     "cosserat",
+    "volumetric_rate",
     "ModelSpec",
     "MODELS",
     "get_model",
@@ -37,15 +38,22 @@ def _stress_term(theta, D11, D22, D12):
     return (D11 - D22) * np.sin(2.0 * theta) - 2.0 * D12 * np.cos(2.0 * theta)
 
 
-def _shearing_coefficient(phi_rad, h=None):
+def _shearing_coefficient(phi_rad, h=None, chi_rad=0.0):
     """c in d theta_T / dt = c * (right side of 16b) - W12.
 
-    Double-shearing (18b): c = 1 / (2 sin phi).  Revised (26b): c = -h / (2 sin phi);
-    h = -1 gives back the double-shearing value.
+    Double-shearing (17b): c = cos chi / (2 sin(phi - chi)).  Revised (25b):
+    c = -h cos chi / (2 sin(phi - chi)); h = -1 gives back the double-shearing value.
+    chi = 0 gives (18b), (26b) bit for bit (sin(phi - 0) = sin phi, cos 0 = 1).
     """
-    s = 2.0 * np.sin(phi_rad)
+    s = 2.0 * np.sin(phi_rad - chi_rad) / np.cos(chi_rad)
     with np.errstate(over="ignore", divide="ignore"):  # phi = 0 (never reaches a solve: phi >= PHI_MIN)
         return 1.0 / s if h is None else -np.asarray(h, dtype=float) / s
+
+
+def _volumetric_rate_rad(theta, D11, D22, D12, phi_rad, chi_rad):
+    """D11 + D22 [1/s] from the volumetric equation (17a) = (19a) = (25a), radians."""
+    k = np.sin(chi_rad) / np.cos(phi_rad - chi_rad)
+    return k * ((D11 - D22) * np.cos(2.0 * theta) + 2.0 * D12 * np.sin(2.0 * theta))
 
 
 def _shearing_rate_rad(theta, D11, D22, D12, W12, c):
@@ -53,7 +61,7 @@ def _shearing_rate_rad(theta, D11, D22, D12, W12, c):
     return c * _stress_term(theta, D11, D22, D12) - W12
 
 
-def _cosserat_deviation_rad(D11, D22, D12, W12, phi_rad):
+def _cosserat_deviation_rad(D11, D22, D12, W12, phi_rad, chi_rad=0.0):
     """The deviation i [rad] of the Cosserat-type model and whether it is real.
 
     With D_alpha = R cos 2 theta_D, D_beta = R sin 2 theta_D the right side of
@@ -61,8 +69,9 @@ def _cosserat_deviation_rad(D11, D22, D12, W12, phi_rad):
     The branch |i| <= 45 deg is the one of the paper's explicit solution (36).
     """
     R = np.hypot(D11 - D22, 2.0 * D12)
+    sin_eff = np.sin(phi_rad - chi_rad) / np.cos(chi_rad)  # sin phi when chi = 0, bit for bit
     with np.errstate(divide="ignore", invalid="ignore"):
-        x = np.where(R > 0, 4.0 * W12 * np.sin(phi_rad) / np.where(R > 0, R, 1.0), np.inf)
+        x = np.where(R > 0, 4.0 * W12 * sin_eff / np.where(R > 0, R, 1.0), np.inf)
     real = np.abs(x) <= 1.0
     i = np.where(real, -0.5 * np.arcsin(np.clip(x, -1.0, 1.0)), np.nan)
     return i, real, x
@@ -90,7 +99,44 @@ def coaxial(theta_D):
     return np.array(theta_D, dtype=float)
 
 
-def double_shearing(theta_T, D11, D22, D12, W12, phi):
+def volumetric_rate(theta_T, D11, D22, D12, phi, chi):
+    """The volumetric strain rate of the dilatant models (the same for all of them).
+
+    Parameters
+    ----------
+    theta_T : array_like
+        Angle of the major principal stress axis [deg] (the least compressive, see
+        :func:`rpam.stress_state`).
+    D11, D22, D12 : array_like
+        The deviatoric part of the rate of deformation [1/s] (extension positive, eq 3).
+    phi, chi : array_like
+        Angles of internal friction and of dilatancy [deg], 0 <= chi < phi.
+
+    Returns
+    -------
+    D_v : ndarray
+        D11 + D22 [1/s], extension (dilation) positive.
+
+    Notes
+    -----
+    Eqs (17a) = (19a) = (25a)::
+
+        (D11 + D22) cos(phi - chi) = [(D11 - D22) cos 2 theta_T + 2 D12 sin 2 theta_T] sin chi
+
+    With D_alpha = R cos 2 theta_D, D_beta = R sin 2 theta_D the bracket is R cos 2i: the
+    material dilates (D_v > 0) while its stress axes stay within 45 deg of the strain-rate
+    axes (|i| < 45 deg), as Mehrabadi & Cowin's dilatancy means, and contracts beyond.
+
+    Examples
+    --------
+    >>> round(float(volumetric_rate(45.0, 0.0, 0.0, 0.5, 35.0, 5.0)), 6)   # simple shear, i = 0
+    0.100639
+    """
+    return _volumetric_rate_rad(np.radians(theta_T), np.asarray(D11, dtype=float), np.asarray(D22, dtype=float),
+                                np.asarray(D12, dtype=float), np.radians(phi), np.radians(chi))
+
+
+def double_shearing(theta_T, D11, D22, D12, W12, phi, chi=0.0):
     """Spencer's double-shearing model: the rotation rate of the stress axes.
 
     The rotation rate is that of the principal stresses, vartheta = d theta_T/dt.
@@ -105,6 +151,9 @@ def double_shearing(theta_T, D11, D22, D12, W12, phi):
         Spin [1/s].
     phi : array_like
         Angle of internal friction [deg], 1e-6 <= phi <= 90.
+    chi : array_like, optional
+        Angle of dilatancy [deg], 0 <= chi < phi (default 0: incompressible). The
+        volumetric rate is :func:`volumetric_rate`.
 
     Returns
     -------
@@ -114,6 +163,7 @@ def double_shearing(theta_T, D11, D22, D12, W12, phi):
     Notes
     -----
     Eq (18b):  2 (d theta_T/dt + W12) sin phi = (D11 - D22) sin 2 theta_T - 2 D12 cos 2 theta_T.
+    Dilatant, eq (17b): sin phi becomes sin(phi - chi) and the right side is multiplied by cos chi.
     Under the RPAM field, eq (28): d theta_T/dt = -(A/sin phi) cos 2(wt + theta_T) - A cos 2wt.
 
     References
@@ -125,11 +175,11 @@ def double_shearing(theta_T, D11, D22, D12, W12, phi):
     >>> round(float(double_shearing(45.0, 0.0, 0.0, 1.0, 1.0, 30.0)), 6)   # at t = 0 of RPAM, A = 1
     -57.29578
     """
-    c = _shearing_coefficient(np.radians(phi))
+    c = _shearing_coefficient(np.radians(phi), None, np.radians(chi))
     return np.degrees(_shearing_rate_rad(np.radians(theta_T), D11, D22, D12, W12, c))
 
 
-def revised_double_shearing(theta_T, D11, D22, D12, W12, phi, h):
+def revised_double_shearing(theta_T, D11, D22, D12, W12, phi, h, chi=0.0):
     """Jiang & Harris's revised double-shearing model: the rotation rate of the stress axes.
 
     The rotation rate is the first approximation of the averaged micro pure
@@ -145,6 +195,9 @@ def revised_double_shearing(theta_T, D11, D22, D12, W12, phi, h):
         Spin [1/s].
     phi : array_like
         Angle of internal friction [deg], 1e-6 <= phi <= 90.
+    chi : array_like, optional
+        Angle of dilatancy [deg], 0 <= chi < phi (default 0: incompressible). The
+        volumetric rate is :func:`volumetric_rate`.
     h : array_like
         Model parameter [-], h >= 0.  h = -1 gives back :func:`double_shearing`
         (against the micro-analysis of the paper, accepted only for that check).
@@ -157,6 +210,7 @@ def revised_double_shearing(theta_T, D11, D22, D12, W12, phi, h):
     Notes
     -----
     Eq (26b): -(2/h)(d theta_T/dt + W12) sin phi = (D11 - D22) sin 2 theta_T - 2 D12 cos 2 theta_T.
+    Dilatant, eq (25b): sin phi becomes sin(phi - chi) and the right side is multiplied by cos chi.
     Under the RPAM field, eq (30): d theta_T/dt = (A h/sin phi) cos 2(wt + theta_T) - A cos 2wt.
 
     Examples
@@ -164,7 +218,7 @@ def revised_double_shearing(theta_T, D11, D22, D12, W12, phi, h):
     >>> round(float(revised_double_shearing(0.0, 0.0, 0.0, 1.0, 1.0, 30.0, 2.0)), 5)  # RPAM t = 0, A = 1
     171.88734
     """
-    c = _shearing_coefficient(np.radians(phi), h)
+    c = _shearing_coefficient(np.radians(phi), h, np.radians(chi))
     return np.degrees(_shearing_rate_rad(np.radians(theta_T), D11, D22, D12, W12, c))
 
 

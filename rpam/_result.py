@@ -29,6 +29,7 @@ PARAM_COLUMNS = {
     "t_end": ("t_end_s", "--t-end"),
     "n_points": ("n_points", "--n-points"),
     "dt": ("dt_s", "--dt"),
+    "chi": ("chi_deg", "--chi"),
 }
 _KEY_TO_PARAM = {v[0]: k for k, v in PARAM_COLUMNS.items()}
 
@@ -99,6 +100,9 @@ class Result:
         model's right-hand side (the maximum over theta_T and t). Euler's method (32) is
         stable below 2 (:data:`rpam.EULER_STABILITY_LIMIT`); at or beyond it ``success`` is
         False and ``message`` says so. None for the other methods.
+    D_v, eps_v : numpy.ma.MaskedArray or None
+        With a dilatancy angle chi: the volumetric strain rate D11 + D22 [1/s] of eq (17a)
+        and its integral eps_v [-] (extension, i.e. dilation, positive); None without chi.
     """
 
     model: str
@@ -121,6 +125,8 @@ class Result:
     equations: str
     version: str = field(default="")
     euler_stability: float | None = None
+    D_v: np.ma.MaskedArray | None = None
+    eps_v: np.ma.MaskedArray | None = None
 
     def __post_init__(self):
         for f in fields(self):
@@ -205,6 +211,9 @@ class Result:
         else:
             cols["theta_T_deg"] = self.theta_T
             cols["i_deg"] = self.i
+        if self.D_v is not None:
+            cols["D_v_per_s"] = self.D_v
+            cols["eps_v"] = self.eps_v
         return cols
 
     def to_csv(self, path=None) -> str:

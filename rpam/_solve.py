@@ -14,7 +14,8 @@ import numpy as np
 from . import _validate as V
 from ._flows import FLOWS, make_flow
 from ._integrate import METHODS, Stats, integrate
-from ._models import COSSERAT_NO_SOLUTION, _cosserat_deviation_rad, _shearing_coefficient, get_model
+from ._models import (COSSERAT_NO_SOLUTION, _cosserat_deviation_rad, _shearing_coefficient,
+                      _volumetric_rate_rad, get_model)
 from ._result import BatchResult, Result
 
 __all__ = ["solve", "solve_batch", "DEFAULTS"]
@@ -46,6 +47,7 @@ def solve(
     dt=None,
     flow="rpam",
     gamma_dot=None,
+    chi=None,
 ):
     """Solve one model under one flow: theta_T(t), theta_D(t), i(t) and the strain path.
 
@@ -82,6 +84,13 @@ def solve(
         The homogeneous flow: the designed field (8) or simple shear V1 = gamma_dot X2.
     gamma_dot : float, optional
         Shear rate of ``simple-shear`` [1/s] (required there).
+    chi : float, optional
+        Angle of dilatancy [deg], 0 <= chi < phi, for ``double-shearing`` (17),
+        ``revised-double-shearing`` (25) and ``cosserat`` (34 with chi): the flow prescribes
+        the deviatoric rate and the spin, the model's volumetric equation (17a) gives the
+        volumetric rate D_v from theta_T, and its integral eps_v (``Result.D_v``,
+        ``Result.eps_v``, extension positive). None (the default) or 0 gives the
+        incompressible models bit for bit.
 
     Returns
     -------
@@ -113,6 +122,7 @@ def solve(
         dt=dt,
         flow=flow,
         gamma_dot=gamma_dot,
+        chi=chi,
     )[0]
 
 
@@ -155,6 +165,30 @@ def _flow_samples(fl, t):
     return out
 
 
+#: The models with a dilatant form, and its equations.
+DILATANT_MODELS = {"double-shearing": "(17a, b)", "revised-double-shearing": "(25a, b)",
+                   "cosserat": "(17a), (34b)"}
+
+
+def _volumetric(theta_T, rates, t, phi, chi):
+    """D_v [1/s] from eq (17a) at the samples (masked where theta_T is), and eps_v [-], its
+    integral from 0, by the cumulative Simpson rule on the samples (the trapezoid rule for
+    two samples). Where theta_T is masked, D_v is masked and eps_v stops there (masked on)."""
+    from scipy.integrate import cumulative_simpson, cumulative_trapezoid
+
+    D11, D22, D12, _ = rates
+    mask = np.ma.getmaskarray(theta_T)
+    Dv = _volumetric_rate_rad(np.radians(theta_T.filled(0.0)), D11, D22, D12, math.radians(phi),
+                              math.radians(chi))
+    Dv = np.where(mask, 0.0, Dv)
+    if t.size >= 3:
+        ev = cumulative_simpson(Dv, x=t, initial=0.0)
+    else:
+        ev = cumulative_trapezoid(Dv, x=t, initial=0.0)
+    ev_mask = np.logical_or.accumulate(mask)
+    return np.ma.MaskedArray(Dv, mask=mask), np.ma.MaskedArray(ev, mask=ev_mask)
+
+
 def euler_unstable_message(ratio, dt):
     """The one-line message of an Euler run beyond Euler's stability limit."""
     lim = V.EULER_STABILITY_LIMIT
@@ -179,12 +213,13 @@ def solve_batch(
     dt=None,
     flow="rpam",
     gamma_dot=None,
+    chi=None,
 ):
     """Solve one model for many parameter sets at once (vectorised over phi, h, theta0).
 
     ``phi``, ``h`` and ``theta0`` may be scalars or arrays; they are broadcast together
     and each combination is one parameter set. Every other argument is as in :func:`solve`
-    (angles in degrees). Integrated models advance every set in one vector integration.
+    (angles in degrees; ``chi`` is one value for all sets, below every set's phi). Integrated models advance every set in one vector integration.
 
     Returns
     -------
@@ -249,6 +284,16 @@ def solve_batch(
     else:
         h_a = None
     theta0_a = V.array_in_range("theta0", theta0)
+    chi_rad = 0.0
+    if chi is not None:
+        if spec.name not in DILATANT_MODELS:
+            raise V.ParameterError("chi", chi, "only with models " + ", ".join(repr(m) for m in DILATANT_MODELS)
+                                   + " (the free-rotating band of a dilatant material is not derived)")
+        chi = V.in_range("chi", chi)
+        phi_min = float(np.min(phi_a))
+        if not chi < phi_min:
+            raise V.ParameterError("chi", chi, f"0 <= chi < phi (here phi = {phi_min:g}) [deg]")
+        chi_rad = math.radians(chi)
     shape = np.broadcast_shapes(
         *(np.shape(a) for a in (phi_a, h_a, theta0_a) if a is not None)
     )
@@ -276,7 +321,7 @@ def solve_batch(
                 f"(here {n_steps:.3g} x {n_sets})"
             )
     if spec.integrated and method == "adaptive":
-        c = np.abs(_shearing_coefficient(np.radians(phi_f), h_f))
+        c = np.abs(_shearing_coefficient(np.radians(phi_f), h_f, chi_rad))
         # finite for every accepted input (phi >= PHI_MIN keeps c finite); `not <=` refuses
         # a NaN all the same, should a future input make one
         work = (fl.rate_scale() * (4.0 * c.max() + 1.0) + fl.forcing_rate()) * t_end
@@ -290,7 +335,7 @@ def solve_batch(
 
     # --- solve --------------------------------------------------------------------------
     if spec.integrated:
-        coef = _shearing_coefficient(np.radians(phi_f), h_f)
+        coef = _shearing_coefficient(np.radians(phi_f), h_f, chi_rad)
         stability = None
         if method == "euler":
             # df/dtheta_T = 2 c (D_alpha cos 2 theta_T + D_beta sin 2 theta_T): at most
@@ -324,6 +369,7 @@ def solve_batch(
             "t_end": t_end,
             "n_points": int(t.size),
             "dt": dt,
+            "chi": chi,
         }
         lower = upper = None
         message = "ok"
@@ -340,13 +386,18 @@ def solve_batch(
             lower, upper = spec.function(theta_D, p["phi"])
             theta_T = None
         else:  # explicit Cosserat-type
-            i_rad, real, _ = _cosserat_deviation_rad(*rates, math.radians(p["phi"]))
+            i_rad, real, _ = _cosserat_deviation_rad(*rates, math.radians(p["phi"]), chi_rad)
             theta_T = np.ma.MaskedArray(theta_D - np.degrees(np.where(real, i_rad, 0.0)), mask=~real)
             n_bad = int((~real).sum())
             if n_bad:
                 message = f"{n_bad} of {t.size} samples masked: {COSSERAT_NO_SOLUTION}"
         i = None if theta_T is None else np.ma.MaskedArray(theta_D - theta_T.data, mask=theta_T.mask)
+        D_v = eps_v = None
+        if chi is not None:
+            D_v, eps_v = _volumetric(theta_T, rates, t, p["phi"], chi)
         eqs = f"{spec.equations} -> {spec.rpam_equations}" if flow == "rpam" else spec.equations
+        if chi is not None:
+            eqs = DILATANT_MODELS[spec.name] + " with chi; " + eqs
         if spec.integrated:
             eqs += "; integrator: " + ("Euler (32)" if method == "euler" else "Dormand-Prince 5(4)")
         results.append(
@@ -354,7 +405,7 @@ def solve_batch(
                 model=spec.name, flow=flow, method=method, params=p, t=t, theta_D=theta_D,
                 theta_E=theta_E, E_alpha=Ea, E_beta=Eb, D_alpha=Da, D_beta=Db, theta_T=theta_T,
                 i=i, theta_T_lower=lower, theta_T_upper=upper, message=message, stats=stats,
-                equations=eqs, version=__version__, euler_stability=ratio,
+                equations=eqs, version=__version__, euler_stability=ratio, D_v=D_v, eps_v=eps_v,
             )
         )
     return BatchResult(tuple(results))

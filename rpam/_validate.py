@@ -47,6 +47,7 @@ LIMITS = {
     "phi": (PHI_MIN, 90.0, True, True, "deg"),
     "phi_band": (0.0, 90.0, True, True, "deg"),
     "h": (0.0, 1000.0, True, True, ""),
+    "chi": (0.0, 90.0, True, False, "deg"),  # and chi < phi, checked with phi
     "theta0": (-3600.0, 3600.0, True, True, "deg"),
     "A": (0.0, 100.0, False, True, "1/s"),
     "omega": (-100.0, 100.0, True, True, "rad/s"),
