@@ -18,7 +18,7 @@ import numpy as np
 from ._analysis import window_mean_i
 from ._flows import make_flow
 from ._models import _shearing_coefficient, get_model
-from ._solve import DEFAULTS, solve_batch
+from ._solve import DEFAULTS, DILATANT_MODELS, solve_batch
 from ._validate import ParameterError, in_range, real_scalar
 
 __all__ = [
@@ -181,7 +181,7 @@ class Exploration:
         return batch.to_csv(vary=self.family)
 
 
-def _check_adaptive_work(models, fixed, family, vals, A, omega, t_end):
+def _check_adaptive_work(models, fixed, family, vals, A, omega, t_end, chi=None):
     """Refuse, before any solve, a view whose adaptive solves would take seconds."""
     rate = [m for m in models if get_model(m).integrated]
     if not rate:
@@ -195,8 +195,11 @@ def _check_adaptive_work(models, fixed, family, vals, A, omega, t_end):
         try:
             phi_r = np.radians([in_range("phi", p) for p in phis])
             h_a = None if hs == (None,) else np.array([float(x) for x in hs])
+            chi_r = 0.0 if chi is None else math.radians(in_range("chi", chi))
+            if chi is not None and not float(chi) < float(np.degrees(phi_r.min())):
+                return  # chi >= phi: the solver names it
             c = np.abs(_shearing_coefficient(phi_r[:, None] if h_a is not None else phi_r,
-                                             h_a[None, :] if h_a is not None else None))
+                                             h_a[None, :] if h_a is not None else None, chi_r))
         except (ParameterError, TypeError, ValueError):
             return  # the solver names the bad input itself
         total += flow.rate_scale() * (4.0 * float(np.max(c)) + 1.0) * t_end
@@ -238,6 +241,7 @@ def explore(
     values=(),
     window=(120.0, 360.0),
     n_points=None,
+    chi=None,
 ):
     """Solve every model of one view once, under the RPAM field.
 
@@ -271,6 +275,10 @@ def explore(
         Rotation [deg] over which i is averaged for the readout (:func:`rpam.window_mean_i`).
     n_points : int, optional
         Samples per curve (solver default when None).
+    chi : float, optional
+        Angle of dilatancy [deg], 0 <= chi < phi, given to the models with a dilatant form
+        (``rpam._solve.DILATANT_MODELS``: their results carry D_v and eps_v); the others are
+        drawn incompressible, and a note says so. None: every model incompressible.
 
     Returns
     -------
@@ -318,7 +326,7 @@ def explore(
             )
 
     if method == "adaptive":
-        _check_adaptive_work(models, fixed, family, vals, A, omega, t_end)
+        _check_adaptive_work(models, fixed, family, vals, A, omega, t_end, chi)
 
     common = {"A": A, "omega": omega, "t_end": t_end, "n_points": n_points}
     curves = {}
@@ -336,6 +344,11 @@ def explore(
         if spec.integrated:
             kw["method"] = method
             kw["dt"] = dt if method == "euler" else None
+        if chi is not None:
+            if m in DILATANT_MODELS:
+                kw["chi"] = chi
+            elif spec.kind != "coaxial":
+                notes.append(f"{spec.title}: drawn incompressible (its dilatant form is not derived)")
         batch = solve_batch(m, **kw)
         curves[m] = batch
         for r in batch:
@@ -372,7 +385,7 @@ def explore(
     params = {
         "models": models, "phi": phi, "h": h, "theta0": theta0, "A": A, "omega": omega,
         "t_end": t_end, "rotation": rotation, "method": method, "dt": dt, "family": family,
-        "values": vals, "window": tuple(window),
+        "values": vals, "window": tuple(window), "chi": chi,
     }
     return Exploration(
         params=MappingProxyType(params), models=models, curves=MappingProxyType(curves),

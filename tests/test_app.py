@@ -558,3 +558,22 @@ def test_a_guided_tour_makes_each_steps_settings_and_shows_rpams_claim(ex):
     tp.start("fig2b")
     assert ex.state.family == "phi" and ex.view.family == "phi"
     assert tp.back.disabled
+
+
+def test_chi_makes_the_eps_v_plot_when_first_set_and_goes_in_the_link(ex):
+    """chi > 0: the dilatant models' eps_v (rpam's, eq 17a) in a plot built then; chi = 0
+    hides it; a chi >= phi is refused next to its box with the solver's message."""
+    assert ex.curves.volume is None
+    ex.state.chi = 5.0
+    v = ex.curves.volume
+    assert v is not None and ex.curves._volume_row.visible
+    want = rpam.solve("revised-double-shearing", phi=35.0, h=2.0, chi=5.0)
+    k = [lab.startswith("Revised") for lab in v.src.data["label"]].index(True)
+    np.testing.assert_array_equal(v.src.data["ys"][k], np.asarray(want.eps_v))
+    assert query.write(ex.settings()).count("chi=5.0") == 1
+    ex.state.chi = 0.0
+    assert not ex.curves._volume_row.visible and v.src.data["xs"] == []
+    ex.state.chi = 40.0
+    assert "chi = 40.0 is not allowed: 0 <= chi < phi" in ex.controls.messages["chi"].object
+    back = Explorer(session_args={"chi": [b"5"]})
+    assert back.state.chi == 5.0 and back.curves.volume is not None

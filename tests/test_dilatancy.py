@@ -141,3 +141,15 @@ def test_cli_and_csv_carry_chi(tmp_path, capsys):
     assert cli(["lockmap", "--where", "double-shearing", "--phi", "30", "--chi", "5"]) == 0
     assert "chi = 5 deg" in capsys.readouterr().out
     assert cli(["lockmap", "--chi", "5"]) == 2
+
+
+def test_explore_gives_chi_to_the_dilatant_models_and_says_which_are_not():
+    x = rpam.explore(["double-shearing", "revised-double-shearing", "free-rotating", "coaxial"], chi=5.0)
+    r = x.result("revised-double-shearing")
+    want = rpam.solve("revised-double-shearing", phi=35.0, h=2.0, chi=5.0)
+    np.testing.assert_array_equal(np.asarray(r.eps_v), np.asarray(want.eps_v))
+    assert x.result("free-rotating").eps_v is None and x.result("coaxial").eps_v is None
+    assert any("free-rotating" in n.lower() and "incompressible" in n for n in x.notes)
+    assert x.params["chi"] == 5.0
+    with pytest.raises(ParameterError, match="chi = 40"):
+        rpam.explore(["double-shearing"], chi=40.0)

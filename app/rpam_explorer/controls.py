@@ -19,7 +19,7 @@ from .workarounds import no_debounce, one_message
 SHOWN_FORMAT = "0.0000"
 #: Sliders: the material parameters; number boxes: the rest.
 SLIDERS = ("phi", "h", "theta0")
-NUMBERS = ("A", "omega", "t_end", "rotation", "dt", "window_lo", "window_hi")
+NUMBERS = ("chi", "A", "omega", "t_end", "rotation", "dt", "window_lo", "window_hi")
 
 
 def pi_multiple(value, places=4):
@@ -94,7 +94,7 @@ class Controls:
         return pn.Column(
             pn.pane.Markdown("### Models"), w["models"], m["models"],
             pn.pane.Markdown("### Material"),
-            w["phi"], m["phi"], w["h"], m["h"], w["theta0"], m["theta0"],
+            w["phi"], m["phi"], w["h"], m["h"], w["theta0"], m["theta0"], w["chi"], m["chi"],
             pn.pane.Markdown("### Designed field (eq 8)"),
             w["A"], self.pi_text["A"], m["A"], w["omega"], self.pi_text["omega"], m["omega"],
             pn.pane.Markdown("### Duration and integration"),

@@ -16,6 +16,7 @@ import rpam
 
 from .plots import Figures, family_text
 from .tours_view import TourPanel
+from .volume_plot import VolumeFigure, has_volume
 from .workarounds import one_message
 
 #: Presets offered (the paper's figure set-ups of rpam.PRESETS), in the paper's order.
@@ -43,6 +44,8 @@ class CurvesView:
     def __init__(self, apply_preset, apply_settings=None):
         self.figures = Figures()
         self.tours = TourPanel(apply_settings) if apply_settings is not None else None
+        self.volume = None  # the eps_v plot, built the first time a view has chi > 0
+        self._volume_row = pn.Row(pn.Spacer(height=0), sizing_mode="stretch_width", visible=False)
         self.notes = pn.pane.Alert("", alert_type="warning", visible=False, margin=(0, 10),
                                    css_classes=["rpam-notes"])
         self.caption = pn.pane.Markdown("", css_classes=["rpam-caption"], margin=(0, 10))
@@ -65,6 +68,13 @@ class CurvesView:
         """New data for every figure and the cursor markers at time ``t`` [s]."""
         self.figures.update(view, x_axis)
         self.figures.update_cursor(view, t, x_axis)
+        show = has_volume(view)
+        if show and self.volume is None:
+            self.volume = VolumeFigure()
+            self._volume_row.objects = [pn.pane.Bokeh(self.volume.fig, sizing_mode="stretch_width")]
+        if self.volume is not None:
+            self.volume.update(view)
+            self._volume_row.visible = show and not self._present
 
     def cursor(self, view, t, x_axis):
         self.figures.update_cursor(view, t, x_axis)
@@ -134,7 +144,7 @@ class CurvesView:
             self._title, presets, m["url"], m["other"], self.notes,
             pn.Row(pn.Column(pn.pane.Markdown("**Time cursor**", margin=(0, 10)), w["cursor"]),
                    pn.Column(w["x_axis"], self.cursor_readout)),
-            *self._rows,
+            *self._rows, self._volume_row,
             sizing_mode="stretch_width",
         )
 
@@ -149,6 +159,8 @@ class CurvesView:
         else:
             top.objects, bottom.objects = [p["strain"], p["theta"]], [p["dev"], self._text]
         self._present = present
+        if self.volume is not None:
+            self._volume_row.visible = not present and bool(self.volume.src.data["xs"])
         self._title.visible = not present
         self.caption.visible = not present
         self.notes.visible = bool(self.notes.object) and not present

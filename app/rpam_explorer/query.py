@@ -12,7 +12,7 @@ import math
 from urllib.parse import urlencode
 
 #: Query keys holding one number, by explorer parameter.
-NUMBERS = ("phi", "h", "theta0", "A", "omega", "t_end", "rotation", "dt", "window_lo", "window_hi")
+NUMBERS = ("phi", "h", "theta0", "chi", "A", "omega", "t_end", "rotation", "dt", "window_lo", "window_hi")
 #: Query keys holding a whole number, with its allowed range.
 INTEGERS = {"cursor": (0, 200)}
 #: Query keys holding one of a few words.

@@ -26,12 +26,12 @@ DEFAULT_VALUES = {
     "h": "0.5, 1, 1.5, 2, 3, 5",
 }
 #: The settings that make a new solve (the others only move what is shown).
-INPUTS = ("models", "phi", "h", "theta0", "A", "omega", "duration", "t_end", "rotation",
+INPUTS = ("models", "phi", "h", "theta0", "chi", "A", "omega", "duration", "t_end", "rotation",
           "method", "dt", "family", "family_values", "window_lo", "window_hi")
 #: Settings of what is shown, not of the solve (in the link too).
 VIEW_SETTINGS = ("x_axis", "cursor", "layout")
 #: Controls whose messages are shown next to them.
-CONTROLS = ("models", "phi", "h", "theta0", "A", "omega", "t_end", "rotation", "method", "dt",
+CONTROLS = ("models", "phi", "h", "theta0", "chi", "A", "omega", "t_end", "rotation", "method", "dt",
             "family", "values", "window", "url", "other")
 
 
@@ -47,6 +47,7 @@ class SessionState(param.Parameterized):
                      label="h, revised double-shearing parameter [-]")
     theta0 = param.Number(rpam.DEFAULTS["theta0"], softbounds=(-90.0, 180.0), step=0.5,
                           label="θ_T⁰, initial stress axis [°]")
+    chi = param.Number(0.0, step=0.5, label="χ, angle of dilatancy [°] (0: incompressible)")
     A = param.Number(rpam.DEFAULTS["A"], step=0.001, label="A, rate amplitude [1/s]")
     omega = param.Number(rpam.DEFAULTS["omega"], step=0.001, label="ω, rotation rate of the field [rad/s]")
     duration = param.Selector(default="t_end",
@@ -114,6 +115,7 @@ def explore_kwargs(s):
         t_end=s["t_end"], rotation=s["rotation"] if s["duration"] == "rotation" else None,
         method=s["method"], dt=s["dt"] if s["method"] == "euler" else None,
         family=fam, values=vals, window=(s["window_lo"], s["window_hi"]),
+        chi=s["chi"] if s["chi"] else None,  # 0: the incompressible models, as before
     )
 
 
