@@ -43,7 +43,8 @@ class CurvesView:
 
     def __init__(self, apply_preset, apply_settings=None):
         self.figures = Figures()
-        self.tours = TourPanel(apply_settings) if apply_settings is not None else None
+        self._presets = None
+        self.tours = TourPanel(apply_settings, self._place_tour) if apply_settings is not None else None
         self.volume = None  # the eps_v plot, built the first time a view has chi > 0
         self._volume_row = pn.Row(pn.Spacer(height=0), sizing_mode="stretch_width", visible=False)
         self.notes = pn.pane.Alert("", alert_type="warning", visible=False, margin=(0, 10),
@@ -62,6 +63,10 @@ class CurvesView:
             b.on_click(lambda e, n=name: apply_preset(n))
             one_message(b)
             self.preset_buttons.append(b)
+
+    def _place_tour(self, area):
+        if self._presets is not None:  # else panel() places it when the page is laid out
+            self._presets.append(area)
 
     # --- updates ----------------------------------------------------------------------------
     def plots(self, view, t, x_axis):
@@ -138,8 +143,9 @@ class CurvesView:
                        pn.Row(*self.preset_buttons), *([self.tours.button] if self.tours else []),
                        w["layout"], self.show_controls,
                        flex_wrap="wrap", align_items="center", sizing_mode="stretch_width"),
-            self.caption, *([self.tours.area] if self.tours else []),
+            self.caption, *([self.tours.area] if self.tours and self.tours.area is not None else []),
         )
+        self._presets = presets
         return pn.Column(
             self._title, presets, m["url"], m["other"], self.notes,
             pn.Row(pn.Column(pn.pane.Markdown("**Time cursor**", margin=(0, 10)), w["cursor"]),

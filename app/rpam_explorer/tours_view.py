@@ -71,15 +71,14 @@ class TourPanel:
     """The tour controls of one session: a button, then (once pressed) the tour picker,
     Back / Next and the current step."""
 
-    def __init__(self, apply_settings):
+    def __init__(self, apply_settings, place):
+        """``place(area)`` puts the tour's panel into the page (called once, when built)."""
         self._apply = apply_settings
+        self._place = place
         self.button = pn.widgets.Button(label="Guided tour", width=110, css_classes=["rpam-tour-button"])
         self.button.on_click(self._on_button)
         one_message(self.button)
-        self.text = pn.pane.HTML("", css_classes=["rpam-tour-text"], margin=(0, 10),
-                                 sizing_mode="stretch_width")
-        self.area = pn.Column(self.text, sizing_mode="stretch_width", css_classes=["rpam-tour"],
-                              visible=False)
+        self.area = None
         self.tour = None
         self.k = 0
         self._built = False
@@ -96,15 +95,20 @@ class TourPanel:
         self.next.on_click(lambda e: self.go(self.k + 1))
         for w in (self.pick, self.back, self.next):
             one_message(w)
-        self.area.objects = [pn.Row(self.pick, self.back, self.next), self.text]
+        self.text = pn.pane.HTML("", css_classes=["rpam-tour-text"], margin=(0, 10),
+                                 sizing_mode="stretch_width")
+        self.area = pn.Column(pn.Row(self.pick, self.back, self.next), self.text,
+                              sizing_mode="stretch_width", css_classes=["rpam-tour"])
+        self._place(self.area)
         self._built = True
 
     def _on_button(self, event=None):
-        """Show the tour (built and started the first time), or hide it."""
-        self.area.visible = show = not self.area.visible
-        if show and not self._built:
+        """Show the tour (built, placed and started the first time), or hide it."""
+        if not self._built:
             self._build()
             _next_message(self.start, self.pick.value)
+        else:
+            self.area.visible = not self.area.visible
 
     def start(self, name):
         """Begin the tour of preset ``name`` at its first step."""
