@@ -28,7 +28,7 @@ from ._element import (
     stress_state,
 )
 from ._explore import Exploration, band_deviation, depends_on, explore, state_at, t_end_for_rotation
-from ._flows import FLOWS, Flow, RPAMFlow, SimpleShearFlow
+from ._flows import FLOWS, CyclicSimpleShearFlow, Flow, PureShearFlow, RPAMFlow, SimpleShearFlow, TableFlow, read_table
 from ._lockmap import (
     LOCK_WINDOW,
     LockMap,
@@ -93,6 +93,10 @@ __all__ = [
     "Flow",
     "RPAMFlow",
     "SimpleShearFlow",
+    "PureShearFlow",
+    "CyclicSimpleShearFlow",
+    "TableFlow",
+    "read_table",
     "DEFAULTS",
     "PRESETS",
     "get_preset",

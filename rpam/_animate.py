@@ -139,7 +139,9 @@ def _results_of(source, solve_kwargs):
         first = next(iter(results.values()))
         for r in results.values():
             same_flow = r.flow == first.flow and all(
-                r.params.get(k) == first.params.get(k) for k in ("A", "omega", "gamma_dot"))
+                r.params.get(k) == first.params.get(k)
+                for k in ("A", "omega", "gamma_dot", "rate", "angle", "gamma_amplitude", "shape",
+                          "flow_file_sha256"))
             if not same_flow or not np.array_equal(r.t, first.t):
                 raise ParameterError("results", "of different flows or times",
                                      "results of one flow on the same sample times")

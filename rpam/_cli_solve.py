@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 
 from ._cli import fmt_default
-from ._flows import FLOWS
+from ._flows import FLOWS, SHAPES
 from ._integrate import METHODS
 from ._models import MODELS
 from ._solve import DEFAULTS, solve
@@ -20,7 +20,10 @@ def add_parser(sub):
         "Angles in degrees.",
     )
     p.add_argument("model", choices=list(MODELS), metavar="MODEL", help="one of: " + ", ".join(MODELS))
-    p.add_argument("--flow", choices=list(FLOWS), default="rpam", help="flow (default: rpam)")
+    p.add_argument("--flow", choices=list(FLOWS), default="rpam",
+                   help="flow (default: rpam): rpam (--A, --omega), simple-shear (--gamma-dot), "
+                   "pure-shear (--rate, --angle), cyclic-simple-shear (--gamma-amplitude, --gamma-dot, "
+                   "--shape), table (--flow-file)")
     p.add_argument("--phi", type=float, help="angle of internal friction [deg], 1e-6 <= phi <= 90 "
                    "(required except for coaxial)")
     p.add_argument("--h", type=float, help="revised double-shearing parameter [-], h >= 0 "
@@ -35,7 +38,21 @@ def add_parser(sub):
     p.add_argument("--omega", type=float,
                    help=f"RPAM axis rotation rate [rad/s] (default: {fmt_default(DEFAULTS['omega'])})")
     p.add_argument("--gamma-dot", type=float, dest="gamma_dot",
-                   help="simple-shear rate [1/s] (required with --flow simple-shear)")
+                   help="simple-shear rate [1/s] (required with --flow simple-shear), or the peak rate "
+                   "of cyclic-simple-shear, > 0 (required there)")
+    p.add_argument("--rate", type=float,
+                   help="pure-shear principal stretching rate [1/s], > 0 (required with --flow pure-shear)")
+    p.add_argument("--angle", type=float,
+                   help="pure-shear angle of the major stretching axis to X [deg] (default: 0)")
+    p.add_argument("--gamma-amplitude", type=float, dest="gamma_amplitude",
+                   help="cyclic-simple-shear strain amplitude [-], gamma cycles between -a and +a "
+                   "(required with --flow cyclic-simple-shear)")
+    p.add_argument("--shape", choices=list(SHAPES),
+                   help="cyclic-simple-shear wave form: triangle (|dgamma/dt| = gamma_dot) or sine "
+                   "(default: triangle)")
+    p.add_argument("--flow-file", dest="flow_file", metavar="FILE",
+                   help="table flow: CSV of L(t) with the header t_s,L11_per_s,L12_per_s,L21_per_s,L22_per_s "
+                   "[s, 1/s], piecewise linear between rows (required with --flow table)")
     p.add_argument("--t-end", type=float, dest="t_end", default=20.0, help="duration [s] (default: 20)")
     p.add_argument("--n-points", type=int, dest="n_points",
                    help="number of samples (default: 2001; with euler the densest grid "
@@ -64,6 +81,11 @@ def run(args):
         flow=args.flow,
         gamma_dot=args.gamma_dot,
         chi=args.chi,
+        rate=args.rate,
+        angle=args.angle,
+        gamma_amplitude=args.gamma_amplitude,
+        shape=args.shape,
+        flow_file=args.flow_file,
     )
     text = r.to_csv()
     if args.output:

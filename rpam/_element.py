@@ -36,7 +36,7 @@ from typing import Mapping, NamedTuple
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ._flows import Flow, make_flow
+from ._flows import Flow, flow_of_params
 from ._validate import ParameterError, in_range
 
 __all__ = [
@@ -74,7 +74,7 @@ class DeformationGradient(NamedTuple):
 
 def _flow_of(result):
     p = result.params
-    return make_flow(result.flow, A=p.get("A"), omega=p.get("omega"), gamma_dot=p.get("gamma_dot"))
+    return flow_of_params(result.flow, p)  # a table is read again (its SHA-256 checked)
 
 
 def velocity_gradient(flow, t):

@@ -18,7 +18,9 @@ from ._validate import EULER_STABILITY_LIMIT
 
 __all__ = ["Result", "BatchResult", "read_csv", "PARAM_COLUMNS", "csv_header"]
 
-#: Parameter -> (metadata key with its unit, CLI flag).
+#: Parameter -> (metadata key with its unit, CLI flag). The flows' parameters after
+#: gamma_dot are written only where the flow has them (the other flows' CSVs are unchanged);
+#: flow_file_sha256 is recorded beside the table's file name, with no flag.
 PARAM_COLUMNS = {
     "phi": ("phi_deg", "--phi"),
     "h": ("h", "--h"),
@@ -26,12 +28,21 @@ PARAM_COLUMNS = {
     "A": ("A_per_s", "--A"),
     "omega": ("omega_rad_per_s", "--omega"),
     "gamma_dot": ("gamma_dot_per_s", "--gamma-dot"),
+    "rate": ("rate_per_s", "--rate"),
+    "angle": ("angle_deg", "--angle"),
+    "gamma_amplitude": ("gamma_amplitude", "--gamma-amplitude"),
+    "shape": ("shape", "--shape"),
+    "flow_file": ("flow_file", "--flow-file"),
+    "flow_file_sha256": ("flow_file_sha256", None),
     "t_end": ("t_end_s", "--t-end"),
     "n_points": ("n_points", "--n-points"),
     "dt": ("dt_s", "--dt"),
     "chi": ("chi_deg", "--chi"),
 }
 _KEY_TO_PARAM = {v[0]: k for k, v in PARAM_COLUMNS.items()}
+#: The flows' parameters written only where set, and those that are text.
+_FLOW_ONLY = ("rate", "angle", "gamma_amplitude", "shape", "flow_file", "flow_file_sha256")
+_TEXT = ("shape", "flow_file", "flow_file_sha256")
 
 _COMMON = ("t_s", "theta_D_deg", "theta_E_deg", "E_alpha", "E_beta")
 _SINGLE = ("theta_T_deg", "i_deg")
@@ -73,10 +84,11 @@ class Result:
     Attributes
     ----------
     model, flow, method : str
-        Registry names of what was solved and how.
+        Registry names of what was solved and how (a Python flow object: ``python:<class>``).
     params : Mapping
         Every input: phi [deg], h [-], theta0 [deg], A [1/s], omega [rad/s],
-        gamma_dot [1/s], t_end [s], n_points, dt [s] (None where not used).
+        gamma_dot [1/s], rate [1/s], angle [deg], gamma_amplitude [-], shape, flow_file
+        and its flow_file_sha256, t_end [s], n_points, dt [s], chi [deg] (None where not used).
     t : ndarray
         Sample times [s].
     theta_D, theta_E : ndarray
@@ -158,13 +170,16 @@ class Result:
         return bool(self.valid.all()) and self.euler_stable
 
     def command(self) -> str:
-        """The ``rpam solve`` command line that regenerates this result."""
+        """The ``rpam solve`` command line that regenerates this result (a table flow: from
+        its file, whose SHA-256 the metadata records; a Python flow object has none)."""
+        if self.flow.startswith("python:"):
+            return f"none: the flow is a Python object ({self.flow[7:]}), not a name of rpam solve"
         parts = ["rpam", "solve", self.model, "--flow", self.flow]
         for name, (_, flag) in PARAM_COLUMNS.items():
             v = self.params.get(name)
-            if v is None or name == "n_points":
+            if v is None or name == "n_points" or flag is None:
                 continue
-            parts += [flag, _r(v)]
+            parts += [flag, str(v) if name in _TEXT else _r(v)]
         parts += ["--n-points", str(int(self.params["n_points"]))]
         if self.method != "explicit":
             parts += ["--method", self.method]
@@ -178,7 +193,10 @@ class Result:
         meta = [("rpam", __version__), ("model", self.model), ("flow", self.flow)]
         for name, (key, _) in PARAM_COLUMNS.items():
             v = self.params.get(name)
-            if name == "dt":
+            if name == "dt" or (v is None and name in _FLOW_ONLY):
+                continue
+            if name in _TEXT:
+                meta.append((key, str(v)))
                 continue
             meta.append((key, "" if v is None else (str(int(v)) if name == "n_points" else _r(v))))
         meta.append(("method", self.method))
@@ -371,6 +389,8 @@ def _parse_value(key, text):
         return None
     if key == "n_points":
         return int(text)
+    if key in _TEXT:
+        return text
     return float(text)
 
 

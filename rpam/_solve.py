@@ -12,7 +12,7 @@ from collections import OrderedDict
 import numpy as np
 
 from . import _validate as V
-from ._flows import FLOWS, make_flow
+from ._flows import build_flow, dilatant_chi
 from ._integrate import METHODS, Stats, integrate
 from ._models import (COSSERAT_NO_SOLUTION, _cosserat_deviation_rad, _shearing_coefficient,
                       _volumetric_rate_rad, get_model)
@@ -48,6 +48,11 @@ def solve(
     flow="rpam",
     gamma_dot=None,
     chi=None,
+    rate=None,
+    angle=None,
+    gamma_amplitude=None,
+    shape=None,
+    flow_file=None,
 ):
     """Solve one model under one flow: theta_T(t), theta_D(t), i(t) and the strain path.
 
@@ -80,10 +85,14 @@ def solve(
         ``euler``: the paper's integrator, eq (32), with step ``dt``.
     dt : float, optional
         Euler step [s] (required with ``method="euler"``, the paper uses 2e-5).
-    flow : {"rpam", "simple-shear"}
-        The homogeneous flow: the designed field (8) or simple shear V1 = gamma_dot X2.
+    flow : {"rpam", "simple-shear", "pure-shear", "cyclic-simple-shear", "table"} or object
+        The homogeneous flow: the designed field (8); simple shear V1 = gamma_dot X2; pure
+        shear (``rate``, ``angle``); cyclic simple shear (``gamma_dot``, ``gamma_amplitude``,
+        ``shape``); a table of L(t) (``flow_file``); or any object with ``rates(t)``, the
+        protocol of :class:`rpam.Flow` (integrated by a non-compiled path).
     gamma_dot : float, optional
-        Shear rate of ``simple-shear`` [1/s] (required there).
+        Shear rate of ``simple-shear`` [1/s], -100 <= gamma_dot <= 100, or the peak rate of
+        ``cyclic-simple-shear``, 0 < gamma_dot <= 100 (required there).
     chi : float, optional
         Angle of dilatancy [deg], 0 <= chi < phi, for ``double-shearing`` (17),
         ``revised-double-shearing`` (25) and ``cosserat`` (34 with chi): the flow prescribes
@@ -91,6 +100,21 @@ def solve(
         volumetric rate D_v from theta_T, and its integral eps_v (``Result.D_v``,
         ``Result.eps_v``, extension positive). None (the default) or 0 gives the
         incompressible models bit for bit.
+    rate : float, optional
+        Principal stretching rate of ``pure-shear`` [1/s], 0 < rate <= 100 (required there).
+    angle : float, optional
+        Angle of the major stretching axis of ``pure-shear`` to X [deg], |angle| <= 360,
+        default 0.
+    gamma_amplitude : float, optional
+        Strain amplitude of ``cyclic-simple-shear`` [-], 1e-6 <= gamma_amplitude <= 100
+        (required there).
+    shape : {"triangle", "sine"}, optional
+        Wave form of ``cyclic-simple-shear`` (default ``triangle``).
+    flow_file : str or path, optional
+        The CSV table of ``table`` (required there): header
+        ``t_s,L11_per_s,L12_per_s,L21_per_s,L22_per_s``, '#' comment lines, t from 0
+        strictly increasing, 2 to 10**6 rows, at most 50 MB, |L_ij| <= 100, isochoric
+        (|L11 + L22| <= 1e-9 max|L|) unless chi > 0; t_end at most its last time.
 
     Returns
     -------
@@ -123,6 +147,11 @@ def solve(
         flow=flow,
         gamma_dot=gamma_dot,
         chi=chi,
+        rate=rate,
+        angle=angle,
+        gamma_amplitude=gamma_amplitude,
+        shape=shape,
+        flow_file=flow_file,
     )[0]
 
 
@@ -143,8 +172,9 @@ def _flow_samples(fl, t):
     while only a model parameter changes (the explorer's sliders). The last
     FLOW_SAMPLES_KEPT are kept, keyed by the flow's exact parameters (bytes, so -0.0 is not
     0.0) and the exact times; grids longer than FLOW_SAMPLES_MAX_POINTS are not kept."""
-    key = (type(fl).__name__, np.asarray(fl.params(), dtype=float).tobytes(), t.tobytes())
-    keep = t.size <= FLOW_SAMPLES_MAX_POINTS
+    flow_key = fl.cache_key()  # the parameters' bytes; None: not kept (a Python flow)
+    key = (type(fl).__name__, flow_key, t.tobytes())
+    keep = flow_key is not None and t.size <= FLOW_SAMPLES_MAX_POINTS
     if keep:
         with _samples_lock:
             hit = _samples.get(key)
@@ -214,6 +244,11 @@ def solve_batch(
     flow="rpam",
     gamma_dot=None,
     chi=None,
+    rate=None,
+    angle=None,
+    gamma_amplitude=None,
+    shape=None,
+    flow_file=None,
 ):
     """Solve one model for many parameter sets at once (vectorised over phi, h, theta0).
 
@@ -235,25 +270,17 @@ def solve_batch(
     """
     spec = get_model(model)
     method = V.choice("method", method, METHODS)
-    flow = V.choice("flow", flow, tuple(FLOWS))
 
-    # --- the flow -----------------------------------------------------------------------
-    if flow == "rpam":
-        if gamma_dot is not None:
-            raise V.ParameterError("gamma_dot", gamma_dot, "only with flow='simple-shear'")
-        A = DEFAULTS["A"] if A is None else V.in_range("A", A)
-        omega = DEFAULTS["omega"] if omega is None else V.in_range("omega", omega)
-        fl = make_flow("rpam", A=A, omega=omega)
-    else:
-        for name, v in (("A", A), ("omega", omega)):
-            if v is not None:
-                raise V.ParameterError(name, v, "only with flow='rpam'")
-        if gamma_dot is None:
-            raise V.ParameterError("gamma_dot", None, "required with flow='simple-shear': " + V.describe("gamma_dot"))
-        gamma_dot = V.in_range("gamma_dot", gamma_dot)
-        fl = make_flow("simple-shear", gamma_dot=gamma_dot)
+    # --- the flow (rpam._flows.build_flow: each flow's parameters, refused elsewhere) ----
+    # a table or a Python flow must be isochoric for the incompressible models (no chi > 0)
+    fl, flow, flow_p = build_flow(
+        flow, defaults=DEFAULTS, isochoric=not dilatant_chi(chi), A=A, omega=omega,
+        gamma_dot=gamma_dot, rate=rate, angle=angle, gamma_amplitude=gamma_amplitude,
+        shape=shape, flow_file=flow_file,
+    )
 
     t_end = V.in_range("t_end", t_end)
+    fl.check_t_end(t_end)  # a table's span; a Python flow's rates sampled over the run
     if n_points is not None:
         n_points = V.n_points_value(n_points)
     if method == "euler":
@@ -363,9 +390,7 @@ def solve_batch(
             "phi": None if phi_f is None else float(phi_f[k]),
             "h": None if h_f is None else float(h_f[k]),
             "theta0": float(th0_f[k]),
-            "A": A if flow == "rpam" else None,
-            "omega": omega if flow == "rpam" else None,
-            "gamma_dot": gamma_dot,
+            **flow_p,  # A, omega, gamma_dot, rate, angle, ... (None where the flow has none)
             "t_end": t_end,
             "n_points": int(t.size),
             "dt": dt,
@@ -398,8 +423,10 @@ def solve_batch(
         eqs = f"{spec.equations} -> {spec.rpam_equations}" if flow == "rpam" else spec.equations
         if chi is not None:
             eqs = DILATANT_MODELS[spec.name] + " with chi; " + eqs
-        if spec.integrated:
+        if spec.integrated and fl.compiled:
             eqs += "; integrator: " + ("Euler (32)" if method == "euler" else "Dormand-Prince 5(4)")
+        elif spec.integrated:  # a Python flow: not compiled
+            eqs += "; integrator: " + ("Euler (32) in Python" if method == "euler" else "scipy DOP853")
         results.append(
             Result(
                 model=spec.name, flow=flow, method=method, params=p, t=t, theta_D=theta_D,

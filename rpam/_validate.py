@@ -52,6 +52,10 @@ LIMITS = {
     "A": (0.0, 100.0, False, True, "1/s"),
     "omega": (-100.0, 100.0, True, True, "rad/s"),
     "gamma_dot": (-100.0, 100.0, True, True, "1/s"),
+    "gamma_dot_cyclic": (0.0, 100.0, False, True, "1/s"),  # the peak rate of cyclic simple shear
+    "gamma_amplitude": (1.0e-6, 100.0, True, True, ""),  # so gamma_dot / gamma_a <= 1e8 1/s
+    "rate": (0.0, 100.0, False, True, "1/s"),  # pure shear's principal stretching rate
+    "angle": (-360.0, 360.0, True, True, "deg"),  # pure shear's major stretching axis
     "t_end": (0.0, 1.0e5, False, True, "s"),
     "dt": (0.0, 10.0, False, True, "s"),
     "n_points": (2, 200_001, True, True, ""),
@@ -76,7 +80,7 @@ def describe(name):
     lo, hi, lo_in, hi_in, unit = LIMITS[name]
     left = "<=" if lo_in else "<"
     right = "<=" if hi_in else "<"
-    key = "phi" if name == "phi_band" else name
+    key = {"phi_band": "phi", "gamma_dot_cyclic": "gamma_dot"}.get(name, name)
     u = f" [{unit}]" if unit else ""
     return f"{_fmt(lo)} {left} {key} {right} {_fmt(hi)}{u}"
 

@@ -45,7 +45,7 @@ BAD = [
     (dict(model="double-shearing", phi=35, method="euler", dt=2e-3, n_points=7), "n_points"),
     (dict(model="double-shearing", phi=35, dt=2e-5), "dt"),
     (dict(model="cosserat", phi=20, method="euler", dt=1e-3), "method"),
-    (dict(model="double-shearing", phi=35, flow="pure-shear"), "flow"),
+    (dict(model="double-shearing", phi=35, flow="pure shear"), "flow"),  # pure-shear is a flow now
     (dict(model="double-shearing", phi=35, flow="simple-shear"), "gamma_dot"),
     (dict(model="double-shearing", phi=35, flow="simple-shear", gamma_dot=1, A=1), "A"),
     (dict(model="double-shearing", phi=35, gamma_dot=1), "gamma_dot"),
