@@ -9,10 +9,14 @@ ParameterError naming a parameter; never another exception, a silent NaN, or out
 the caps.
 """
 
+import atexit
 import contextlib
 import functools
 import io
 import math
+import os
+import shutil
+import tempfile
 from contextlib import redirect_stderr, redirect_stdout
 
 import numpy as np
@@ -47,15 +51,72 @@ n_points = st.one_of(st.none(), st.integers(2, 300), st.sampled_from([0, 1, 200_
                      st.sampled_from([2.0, 2.5, float("nan"), "10", True]))
 
 
+
+
+# --- tables of L(t) for flow="table": the same contents in every run, in a folder of this process
+_TABLE_DIR = tempfile.mkdtemp(prefix="rpam-fuzz-tables-")
+atexit.register(shutil.rmtree, _TABLE_DIR, True)
+_TABLE_HEADER = "t_s,L11_per_s,L12_per_s,L21_per_s,L22_per_s"
+
+
+def _table(name, rows=None, raw=None):
+    path = os.path.join(_TABLE_DIR, name)
+    if raw is not None:
+        with open(path, "wb") as fh:
+            fh.write(raw)
+    elif rows is not None:
+        with open(path, "w") as fh:
+            fh.write("# fuzz table\n" + _TABLE_HEADER + "\n")
+            fh.writelines(",".join(repr(float(x)) for x in row) + "\n" for row in rows)
+    return path
+
+
+def _tables():
+    t = np.linspace(0.0, 40.0, 81)
+    s, c = 0.1 * np.sin(0.6 * t), 0.1 * np.cos(0.6 * t)
+    rng = np.random.default_rng(15)
+    tz = np.concatenate(([0.0], np.sort(rng.uniform(0.0, 30.0, 28)), [30.0]))
+    z11 = rng.uniform(-1.0, 1.0, tz.size)
+    valid = [
+        _table("rpam.csv", zip(t, s, 2 * c, 0 * c, -s)),  # a field like (8), to 40 s
+        _table("shear.csv", [(0, 0, 0.5, 0, 0), (1e5, 0, 0.5, 0, 0)]),  # 2 rows to 1e5 s
+        _table("zigzag.csv", zip(tz, z11, rng.uniform(-2, 2, tz.size), rng.uniform(-2, 2, tz.size), -z11)),
+    ]
+    os.makedirs(os.path.join(_TABLE_DIR, "folder.csv"), exist_ok=True)
+    hostile = [
+        _table("short.csv", [(0, 0, 1, 0, 0), (0.25, 0, -1, 0, 0), (0.5, 0, 1, 0, 0)]),  # t_end beyond
+        _table("extreme.csv", [(0, 100, 100, -100, -100), (1, -100, -100, 100, 100)]),  # largest rates
+        _table("nan.csv", raw=f"{_TABLE_HEADER}\n0,0,0,0,0\n1,nan,0,0,0\n".encode()),
+        _table("decreasing.csv", raw=f"{_TABLE_HEADER}\n0,0,0,0,0\n2,0,0,0,0\n1,0,0,0,0\n".encode()),
+        _table("trace.csv", raw=f"{_TABLE_HEADER}\n0,1,0,0,0\n1,1,0,0,0\n".encode()),
+        _table("binary.csv", raw=b"\x89PNG\r\n\x1a\n\0\0" + bytes(range(256))),
+        _table("text.csv", raw=b"not a table\n"),
+        os.path.join(_TABLE_DIR, "folder.csv"),
+        os.path.join(_TABLE_DIR, "missing.csv"),
+    ]
+    return valid, hostile
+
+
+VALID_TABLES, HOSTILE_TABLES = _tables()
+
 VALID = {
     "phi": st.floats(0.5, 90.0), "h": st.one_of(st.floats(0.0, 50.0), st.just(-1.0)),
     "theta0": st.floats(-3600.0, 3600.0), "A": st.floats(1e-3, 2.0), "omega": st.floats(-3.0, 3.0),
     "gamma_dot": st.floats(-5.0, 5.0), "t_end": st.floats(0.05, 30.0),
+    "rate": st.floats(1e-3, 2.0), "angle": st.one_of(st.none(), st.floats(-360.0, 360.0)),
+    "gamma_dot_cyclic": st.floats(1e-3, 5.0), "gamma_amplitude": st.floats(0.05, 5.0),
+    "shape": st.sampled_from([None, "triangle", "sine"]), "flow_file": st.sampled_from(VALID_TABLES),
+    "chi": st.one_of(st.none(), st.just(0.0), st.floats(0.0, 20.0)),
 }
 WILD = {
     "phi": around(0.0, 90.0), "h": around(0.0, 1000.0), "theta0": around(-3600.0, 3600.0),
     "A": around(0.0, 100.0), "omega": around(-100.0, 100.0), "gamma_dot": around(-100.0, 100.0),
     "t_end": small_time,
+    "rate": around(0.0, 100.0), "angle": around(-360.0, 360.0), "gamma_dot_cyclic": around(0.0, 100.0),
+    "gamma_amplitude": around(1e-6, 100.0),
+    "shape": st.sampled_from(["triangle", "sine", "square", "", "Sine", 3, None]),
+    "flow_file": st.one_of(st.sampled_from(VALID_TABLES + HOSTILE_TABLES), st.sampled_from(SPECIAL)),
+    "chi": around(0.0, 90.0),
 }
 
 
@@ -63,7 +124,8 @@ WILD = {
 def cases(draw):
     """Half the cases valid in every field; the others wild in one field or in all."""
     model = draw(st.sampled_from(MODELS))
-    flow = draw(st.sampled_from(["rpam", "rpam", "simple-shear", "nope"]))
+    flow = draw(st.sampled_from(["rpam", "rpam", "simple-shear", "pure-shear", "cyclic-simple-shear",
+                                 "table", "nope"]))
     method = draw(st.sampled_from(["adaptive", "adaptive", "euler", "rk4"]))
     mode = draw(st.sampled_from(["valid", "valid", "one", "all"]))
     wild = draw(st.sampled_from(list(WILD))) if mode == "one" else None
@@ -76,10 +138,27 @@ def cases(draw):
     kw["phi"] = value("phi") if model != "coaxial" or mode != "valid" else None
     kw["h"] = value("h") if model == "revised-double-shearing" or mode == "all" else None
     kw["theta0"] = value("theta0")
+    if model in ("double-shearing", "revised-double-shearing", "cosserat") or mode == "all":
+        kw["chi"] = value("chi")
     if flow == "simple-shear":
         kw["gamma_dot"] = value("gamma_dot")
         if mode == "all":
             kw["A"] = value("A")
+    elif flow == "pure-shear":
+        kw["rate"] = value("rate")
+        kw["angle"] = value("angle")
+        if mode == "all":
+            kw["gamma_amplitude"] = value("gamma_amplitude")
+    elif flow == "cyclic-simple-shear":
+        kw["gamma_dot"] = value("gamma_dot_cyclic")
+        kw["gamma_amplitude"] = value("gamma_amplitude")
+        kw["shape"] = value("shape")
+        if mode == "all":
+            kw["rate"] = value("rate")
+    elif flow == "table":
+        kw["flow_file"] = value("flow_file")
+        if mode == "all":
+            kw["shape"] = value("shape")
     else:
         kw["A"] = value("A") if draw(st.booleans()) else None
         kw["omega"] = value("omega") if draw(st.booleans()) else None
@@ -113,18 +192,37 @@ def check_result(r, model, kw):
         assert mask.any() == (not r.success) and (r.success or "no real solution" in r.message)
     assert np.isfinite(r.theta_T.data[~mask]).all() and np.isfinite(r.i.data[~mask]).all()
     np.testing.assert_allclose(r.i.data[~mask], (r.theta_D - r.theta_T.data)[~mask], rtol=0, atol=1e-9)
+    if r.params.get("chi") is None:
+        assert r.D_v is None and r.eps_v is None and kw.get("chi") is None
+    else:  # eq (17a) at every real sample, and its integral up to the first sample that is not
+        assert r.params["chi"] < r.params["phi"] and kw.get("chi", r.params["chi"]) == r.params["chi"]
+        assert np.isfinite(r.D_v.data[~mask]).all()
+        ok = ~np.ma.getmaskarray(r.eps_v)
+        assert np.isfinite(r.eps_v.data[ok]).all() and (ok.all() or not r.success)
     check_euler_stability(r)
+
+
+def table_radius(path):
+    """The largest radius of the strain-rate circle of a table, read here: |(L11 - L22,
+    L12 + L21)| at the rows (linear between rows, so largest at one)."""
+    with open(path) as fh:
+        rows = [ln.split(",") for ln in fh if ln.strip() and not ln.startswith("#")][1:]
+    L = np.array(rows, dtype=float)[:, 1:]
+    return float(np.max(np.hypot(L[:, 0] - L[:, 3], L[:, 1] + L[:, 2])))
 
 
 def euler_stability(r):
     """dt x max|df/dtheta_T|, written out from the paper's rates: 2 |c| R dt with
-    c = 1/(2 sin phi) (18b) or -h/(2 sin phi) (26b), R the strain-rate circle's radius
-    (2A for the RPAM field, |gamma_dot| for simple shear)."""
+    c = 1/(2 sin phi) (18b) or -h/(2 sin phi) (26b), R the strain-rate circle's radius (2A for
+    the RPAM field, |gamma_dot| for simple shear and its cycles, 2 rate for pure shear, the
+    largest at a row of a table)."""
     p = r.params
-    c = 1.0 / (2.0 * math.sin(math.radians(p["phi"])))
+    chi = math.radians(p.get("chi") or 0.0)  # (17b), (25b): sin phi -> sin(phi - chi) / cos chi
+    c = math.cos(chi) / (2.0 * math.sin(math.radians(p["phi"]) - chi))
     if r.model == "revised-double-shearing":
         c *= -p["h"]
-    R = 2.0 * p["A"] if r.flow == "rpam" else abs(p["gamma_dot"])
+    R = {"rpam": lambda: 2.0 * p["A"], "pure-shear": lambda: 2.0 * p["rate"],
+         "table": lambda: table_radius(p["flow_file"])}.get(r.flow, lambda: abs(p["gamma_dot"]))()
     return 2.0 * abs(c) * R * p["dt"]
 
 
@@ -140,7 +238,9 @@ def check_euler_stability(r):
 
 
 FLAGS = {"phi": "--phi", "h": "--h", "theta0": "--theta0", "A": "--A", "omega": "--omega",
-         "gamma_dot": "--gamma-dot", "t_end": "--t-end", "n_points": "--n-points", "dt": "--dt"}
+         "gamma_dot": "--gamma-dot", "t_end": "--t-end", "n_points": "--n-points", "dt": "--dt",
+         "rate": "--rate", "angle": "--angle", "gamma_amplitude": "--gamma-amplitude",
+         "shape": "--shape", "flow_file": "--flow-file", "chi": "--chi"}
 
 
 # --- the properties: plain functions of a drawn case (the tests and benchmarks/fuzz.py
