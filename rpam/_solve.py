@@ -203,7 +203,8 @@ DILATANT_MODELS = {"double-shearing": "(17a, b)", "revised-double-shearing": "(2
 def _volumetric(theta_T, rates, t, phi, chi):
     """D_v [1/s] from eq (17a) at the samples (masked where theta_T is), and eps_v [-], its
     integral from 0, by the cumulative Simpson rule on the samples (the trapezoid rule for
-    two samples). Where theta_T is masked, D_v is masked and eps_v stops there (masked on)."""
+    two samples, or for samples that are not strictly increasing: a t_end so small that
+    they round to the same times, as benchmarks/fuzz.py found with t_end = 5e-324). Where theta_T is masked, D_v is masked and eps_v stops there (masked on)."""
     from scipy.integrate import cumulative_simpson, cumulative_trapezoid
 
     D11, D22, D12, _ = rates
@@ -211,7 +212,7 @@ def _volumetric(theta_T, rates, t, phi, chi):
     Dv = _volumetric_rate_rad(np.radians(theta_T.filled(0.0)), D11, D22, D12, math.radians(phi),
                               math.radians(chi))
     Dv = np.where(mask, 0.0, Dv)
-    if t.size >= 3:
+    if t.size >= 3 and np.all(np.diff(t) > 0):
         ev = cumulative_simpson(Dv, x=t, initial=0.0)
     else:
         ev = cumulative_trapezoid(Dv, x=t, initial=0.0)

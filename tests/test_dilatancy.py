@@ -153,3 +153,11 @@ def test_explore_gives_chi_to_the_dilatant_models_and_says_which_are_not():
     assert x.params["chi"] == 5.0
     with pytest.raises(ParameterError, match="chi = 40"):
         rpam.explore(["double-shearing"], chi=40.0)
+
+
+def test_chi_with_a_subnormal_duration_is_not_a_traceback():
+    """benchmarks/fuzz.py, seed 1172509418: t_end = 5e-324 gives samples that round to equal
+    times, and the cumulative Simpson rule raised ValueError; now eps_v is 0 there."""
+    r = rpam.solve("double-shearing", phi=1.0, theta0=0.0, chi=0.0, t_end=5e-324)
+    assert np.all(np.asarray(r.eps_v) == 0.0)
+    assert cli(["solve", "double-shearing", "--phi", "1", "--chi", "0", "--t-end", "5e-324"]) == 0
