@@ -522,6 +522,11 @@ class LockMap:
     theta0: float
     window: tuple
 
+    def _repr_html_(self):
+        from ._interop import lockmap_html
+
+        return lockmap_html(self)
+
     @property
     def shape(self):
         """(n_b, n_a)."""

@@ -234,6 +234,19 @@ class Result:
             cols["eps_v"] = self.eps_v
         return cols
 
+    def to_pandas(self):
+        """A pandas DataFrame with the CSV's columns (masked samples as NaN), the metadata in
+        ``df.attrs`` (and the columns' units under ``attrs["units"]``). Needs pandas
+        (``pip install "rpam[data]"``)."""
+        from ._interop import result_to_pandas
+
+        return result_to_pandas(self)
+
+    def _repr_html_(self):
+        from ._interop import result_html
+
+        return result_html(self)
+
     def to_csv(self, path=None) -> str:
         """The CSV text (and, with ``path``, the file written through a temporary name)."""
         buf = io.StringIO()
@@ -338,6 +351,20 @@ class BatchResult:
                 return None
             return np.stack([getattr(r, name) for r in self.results])
         raise AttributeError(name)
+
+    def to_xarray(self, vary=None):
+        """An xarray Dataset: one variable per CSV column (units as attributes) over the
+        dimensions (the varied parameter, ``t_s``), or (``set``, ``t_s``) with each varied
+        parameter as a coordinate when several vary; the fixed parameters in ``attrs``.
+        Needs xarray (``pip install "rpam[data]"``)."""
+        from ._interop import batch_to_xarray
+
+        return batch_to_xarray(self, vary)
+
+    def _repr_html_(self):
+        from ._interop import batch_html
+
+        return batch_html(self)
 
     def varied(self) -> list[str]:
         """The parameters whose value differs between sets."""
