@@ -358,7 +358,8 @@ def solve_batch(
                 "t_end",
                 t_end,
                 f"(rate + forcing rate) x duration <= {V.MAX_ADAPTIVE_WORK:g} rad for an adaptive "
-                f"solve (here {work:.3g}: lower t_end, A, omega or h, or raise phi)",
+                f"solve (here {work:.3g}: lower t_end, the flow's rates (A, omega, gamma_dot, rate) "
+                f"or h, or raise phi)",
             )
 
     # --- solve --------------------------------------------------------------------------
@@ -417,6 +418,8 @@ def solve_batch(
             n_bad = int((~real).sum())
             if n_bad:
                 message = f"{n_bad} of {t.size} samples masked: {COSSERAT_NO_SOLUTION}"
+                if chi_rad:
+                    message += "; with chi, sin(phi) reads sin(phi - chi) / cos(chi) (34b with chi)"
         i = None if theta_T is None else np.ma.MaskedArray(theta_D - theta_T.data, mask=theta_T.mask)
         D_v = eps_v = None
         if chi is not None:

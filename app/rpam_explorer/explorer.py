@@ -1,9 +1,10 @@
 """The explorer: one :class:`Explorer` per browser session.
 
 It composes one :class:`~.state.SessionState` (every setting, as ``param`` parameters) and
-the views that read it: the controls (controls.py), the curves (curves.py), and the lock
-map and calibration tabs (lockmap_view.py, calibration_view.py), each built when its tab is
-first shown. One method, :meth:`Explorer._solve`, calls :func:`rpam.explore` once per change
+the views that read it: the controls (controls.py), the curves with the guided tours and the
+eps_v plot (curves.py, tours_view.py, volume_plot.py), and the element, lock map and
+calibration tabs (element_view.py, lockmap_view.py, calibration_view.py), each built when
+its tab is first shown. One method, :meth:`Explorer._solve`, calls :func:`rpam.explore` once per change
 and hands the result to every view that exists (updated in place), the CSV download and the
 URL. No formula of the paper is here: every number shown comes from rpam.
 """
