@@ -30,6 +30,8 @@ Sign conventions
 
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Mapping, NamedTuple
 
@@ -56,6 +58,12 @@ __all__ = [
 
 #: The undeformed sample: the unit square centred on the origin, closed (5 vertices, X and Y).
 SQUARE = (np.array([-0.5, 0.5, 0.5, -0.5, -0.5]), np.array([-0.5, -0.5, 0.5, 0.5, -0.5]))
+#: F depends on the flow and the times only (not on the model, phi, h, theta0): the last
+#: F_KEPT are kept, read-only, so that the element view's frames cost no integration while
+#: only a model's parameter moves (the explorer's sliders).
+F_KEPT = 8
+_F_KEPT: OrderedDict = OrderedDict()
+_F_LOCK = threading.Lock()
 _RTOL, _ATOL = 3e-14, 1e-16  # DOP853: det F = 1 to ~1e-13 over the RPAM field
 
 
@@ -102,7 +110,8 @@ def deformation_gradient(source, t=None):
     Returns
     -------
     DeformationGradient
-        F11, F12, F21, F22 [-] at ``t``.
+        F11, F12, F21, F22 [-] at ``t`` (read-only arrays; the last few are kept per flow
+        and times, :data:`F_KEPT`).
     """
     if isinstance(source, Flow):
         flow = source
@@ -115,6 +124,15 @@ def deformation_gradient(source, t=None):
     t = np.asarray(t, dtype=float).ravel()
     if t.size == 0 or not np.all(np.isfinite(t)) or t[0] < 0 or np.any(np.diff(t) < 0):
         raise ParameterError("t", "not increasing from >= 0", "increasing sample times >= 0 [s]")
+
+    key = flow.cache_key() if hasattr(flow, "cache_key") else None
+    if key is not None:
+        key = (type(flow).__name__, key, t.tobytes())
+        with _F_LOCK:
+            hit = _F_KEPT.get(key)
+            if hit is not None:
+                _F_KEPT.move_to_end(key)
+                return hit
 
     def rhs(tt, y):
         L11, L12, L21, L22 = velocity_gradient(flow, tt)
@@ -131,7 +149,15 @@ def deformation_gradient(source, t=None):
         if not sol.success:  # pragma: no cover - the rates are smooth and bounded
             raise RuntimeError(f"deformation gradient: {sol.message}")
         Y = sol.y
-    return DeformationGradient(*(np.array(Y[k]) for k in range(4)))
+    out = DeformationGradient(*(np.array(Y[k]) for k in range(4)))
+    for a in out:
+        a.setflags(write=False)
+    if key is not None:
+        with _F_LOCK:
+            _F_KEPT[key] = out
+            while len(_F_KEPT) > F_KEPT:
+                _F_KEPT.popitem(last=False)
+    return out
 
 
 class StressState(NamedTuple):

@@ -143,12 +143,7 @@ def _field(A, omega):
 
 def _chi_value(chi, phi):
     """chi [deg] checked against phi (0 <= chi < phi), or 0.0 for None."""
-    if chi is None:
-        return 0.0
-    chi = V.in_range("chi", chi)
-    if not chi < phi:
-        raise ParameterError("chi", chi, f"0 <= chi < phi (here phi = {phi:g}) [deg]")
-    return chi
+    return 0.0 if chi is None else V.chi_value(chi, phi)
 
 
 def sin_phi_star(phi, chi=None):

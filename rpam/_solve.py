@@ -317,10 +317,7 @@ def solve_batch(
         if spec.name not in DILATANT_MODELS:
             raise V.ParameterError("chi", chi, "only with models " + ", ".join(repr(m) for m in DILATANT_MODELS)
                                    + " (the free-rotating band of a dilatant material is not derived)")
-        chi = V.in_range("chi", chi)
-        phi_min = float(np.min(phi_a))
-        if not chi < phi_min:
-            raise V.ParameterError("chi", chi, f"0 <= chi < phi (here phi = {phi_min:g}) [deg]")
+        chi = V.chi_value(chi, float(np.min(phi_a)))
         chi_rad = math.radians(chi)
     shape = np.broadcast_shapes(
         *(np.shape(a) for a in (phi_a, h_a, theta0_a) if a is not None)

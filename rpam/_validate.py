@@ -114,6 +114,15 @@ def in_range(name, value, key=None):
     return v
 
 
+def chi_value(chi, phi):
+    """The angle of dilatancy ``chi`` [deg] as a float, 0 <= chi < ``phi`` (the smallest phi
+    of a batch), or ParameterError naming chi."""
+    chi = in_range("chi", chi)
+    if not chi < phi:
+        raise ParameterError("chi", chi, f"0 <= chi < phi (here phi = {phi:g}) [deg]")
+    return chi
+
+
 def array_in_range(name, values, key=None):
     """Every element of ``values`` checked as :func:`in_range`; returns a float array."""
     arr = np.asarray(values, dtype=object).ravel()

@@ -121,7 +121,12 @@ def test_make_gif_renders_in_a_worker_process_with_progress(ex, tmp_path):
     from PIL import Image
     from rpam_explorer import gif
 
-    ex.state.param.update(models=["double-shearing", "free-rotating"], t_end=10.0)
+    ex.state.param.update(models=["double-shearing", "free-rotating"], t_end=10.0, chi=3.0)
+    for m, kw in gif.solve_settings(ex.view).items():  # the worker solves exactly what is shown
+        again, shown = rpam.solve(m, **kw), ex.view.result(m)
+        for name in ("theta_T", "theta_T_lower", "eps_v"):
+            a, b = getattr(again, name), getattr(shown, name)
+            assert (a is None) == (b is None) and (a is None or np.array_equal(np.ma.filled(a, 0), np.ma.filled(b, 0)))
     maker = ex.element.gif
     try:
         assert maker.start(ex.view)

@@ -172,3 +172,15 @@ def test_bad_phi_is_refused_with_its_range():
         rpam.stress_state(10.0, -5.0)
     with pytest.raises(ParameterError, match="p"):
         rpam.stress_state(10.0, 30.0, p=0.0)
+
+
+def test_F_is_integrated_once_per_flow_and_times():
+    """The element view asks for F at every solve; only the flow and the times decide it, so a
+    second model or another phi reuses it (read-only), and another flow does not."""
+    a = rpam.solve("double-shearing", phi=30.0, n_points=101)
+    b = rpam.solve("revised-double-shearing", phi=35.0, h=2.0, n_points=101)
+    Fa, Fb = rpam.deformation_gradient(a), rpam.deformation_gradient(b)
+    assert Fa is Fb and not Fa.F12.flags.writeable
+    c = rpam.solve("double-shearing", phi=30.0, n_points=101, A=0.2)
+    Fc = rpam.deformation_gradient(c)
+    assert Fc is not Fa and not np.array_equal(Fc.F12, Fa.F12)

@@ -60,11 +60,11 @@ def shutdown():
             _executor = None
 
 
-def render(models, settings, frames, size, fps, progress_path):
-    """Run gif_worker.py on one job and return the GIF's bytes (a RuntimeError with the
-    worker's last line if it fails)."""
+def render(settings, frames, size, fps, progress_path):
+    """Run gif_worker.py on one job ({model: rpam.solve settings}) and return the GIF's bytes
+    (a RuntimeError with the worker's last line if it fails)."""
     with tempfile.TemporaryDirectory(prefix="rpam-gif-") as tmp:
-        job = {"models": list(models), "settings": settings, "frames": int(frames), "size": list(size),
+        job = {"settings": settings, "frames": int(frames), "size": list(size),
                "fps": fps, "progress": progress_path, "out": os.path.join(tmp, "element.gif")}
         path = os.path.join(tmp, "job.json")
         with open(path, "w") as fh:
@@ -89,11 +89,17 @@ def read_progress(path):
 
 
 def solve_settings(view):
-    """The rpam.solve settings of an exploration's first curves (the models' shared inputs)."""
-    p = view.params
-    kw = dict(phi=p["phi"], h=p["h"], theta0=p["theta0"], A=p["A"], omega=p["omega"],
-              t_end=p["t_end"])
-    return {k: v for k, v in kw.items() if v is not None}
+    """{model: the rpam.solve settings of its first curve} of an exploration: the inputs each
+    result records (``Result.params``), with its flow and method; nothing is re-derived."""
+    out = {}
+    for m in view.models:
+        r = view.result(m)
+        kw = {k: v for k, v in r.params.items() if v is not None}
+        kw["flow"] = r.flow
+        if r.method != "explicit":
+            kw["method"] = r.method
+        out[m] = kw
+    return out
 
 
 class GifMaker:
@@ -136,7 +142,7 @@ class GifMaker:
         self.progress.param.update(value=0, max=frames, visible=True)
         self.status.object = "<p>Making the GIF in the background …</p>"
         self._t0 = time.monotonic()
-        self.future = executor().submit(render, models, solve_settings(view), frames, GIF_SIZE,
+        self.future = executor().submit(render, solve_settings(view), frames, GIF_SIZE,
                                         GIF_FPS, self._progress_path)
         doc = pn.state.curdoc
         if doc is not None and doc.session_context is not None:

@@ -1,5 +1,6 @@
 """The GIF worker: ``python gif_worker.py JOB.json`` in a process of its own (gif.py starts
-it). It solves the job's models with rpam.solve, writes their animation with rpam.animate
+it). It solves the job's models with rpam.solve (each with the settings its result in the
+session recorded), writes their animation with rpam.animate
 to the job's ``out`` and its progress ("k n") to the job's ``progress`` file. It imports only
 rpam (and matplotlib/Pillow through rpam.animate), not the app.
 """
@@ -13,9 +14,7 @@ import sys
 def run(job):
     import rpam
 
-    kw = job["settings"]
-    results = {m: rpam.solve(m, **{k: v for k, v in kw.items() if k != "h" or m == "revised-double-shearing"})
-               for m in job["models"]}
+    results = {m: rpam.solve(m, **kw) for m, kw in job["settings"].items()}
 
     def progress(k, n):
         with open(job["progress"], "w") as fh:
