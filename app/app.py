@@ -12,7 +12,7 @@ from rpam_explorer.serving import process_hooks
 
 process_hooks()  # once per process (idempotent): TCP_NODELAY, closed-socket logging, see serving.py
 pin_local_resources()  # stylesheets from this server even when sessions open at once, see offline.py
-pn.extension(notifications=False, design="native")
+pn.extension("filedropper", notifications=False, design="native")  # FilePond (the table upload), from this server
 pn.config.throttled = False
 
 Explorer().servable(title="rpam explorer")

@@ -16,10 +16,10 @@ from typing import Any, Mapping
 import numpy as np
 
 from ._analysis import window_mean_i
-from ._flows import make_flow
+from ._flows import FLOWS, build_flow, dilatant_chi
 from ._models import _shearing_coefficient, get_model
 from ._solve import DEFAULTS, DILATANT_MODELS, solve_batch
-from ._validate import ParameterError, in_range, real_scalar
+from ._validate import ParameterError, choice, in_range, real_scalar
 
 __all__ = [
     "FAMILY_PARAMETERS",
@@ -52,7 +52,7 @@ EXPLORE_MAX_ADAPTIVE_WORK = 1000.0
 def t_end_for_rotation(rotation, omega=None):
     """The duration [s] over which theta_D turns by ``rotation`` [deg] under the RPAM field.
 
-    theta_D = pi/4 - omega t (eq 14), so the rotation |theta_D - theta_D^0| = |omega| t.
+    theta_D = pi/4 - omega t (eq 14), so the rotation ``|theta_D - theta_D^0|`` = ``|omega|`` t.
 
     Parameters
     ----------
@@ -149,8 +149,9 @@ class Exploration:
         Its values (empty without a family).
     flow : Result
         The strain path (E_alpha, E_beta, D_alpha, D_beta), whatever the models.
-    bounds : BatchResult
-        The free-rotating band at each phi drawn, for the +/- phi/2 bounds of i.
+    bounds : BatchResult or tuple
+        The free-rotating band at each phi drawn, for the +/- phi/2 bounds of i (empty
+        under a table that changes volume, where the band is not derived).
     mean_i : Mapping of str -> tuple of (value or None, float or None, str)
         Per model, per curve: the family value, i averaged over ``window`` [deg] and a
         message (``"ok"`` or why there is no average).
@@ -181,12 +182,12 @@ class Exploration:
         return batch.to_csv(vary=self.family)
 
 
-def _check_adaptive_work(models, fixed, family, vals, A, omega, t_end, chi=None):
-    """Refuse, before any solve, a view whose adaptive solves would take seconds."""
+def _check_adaptive_work(models, fixed, family, vals, flow, t_end, chi=None):
+    """Refuse, before any solve, a view whose adaptive solves would take seconds
+    (``flow``: the validated flow object of the view)."""
     rate = [m for m in models if get_model(m).integrated]
     if not rate:
         return
-    flow = make_flow("rpam", A=in_range("A", A), omega=in_range("omega", omega))
     total = 0.0
     for m in rate:
         spec = get_model(m)
@@ -207,8 +208,14 @@ def _check_adaptive_work(models, fixed, family, vals, A, omega, t_end, chi=None)
         raise ParameterError(
             "t_end", t_end,
             f"rate x duration <= {EXPLORE_MAX_ADAPTIVE_WORK:g} rad for the adaptive solves of one "
-            f"view in the explorer (here {total:.3g}): lower t_end, A or h, raise phi, or use Euler",
+            f"view in the explorer (here {total:.3g}): lower t_end, {_RATE_NAMES.get(flow.name, 'the rates')} "
+            "or h, raise phi, or use Euler",
         )
+
+
+#: What sets the rates of each flow, for the message of :func:`_check_adaptive_work`.
+_RATE_NAMES = {"rpam": "A", "simple-shear": "gamma_dot", "pure-shear": "rate",
+               "cyclic-simple-shear": "gamma_dot", "table": "the table's rates"}
 
 
 def _values(family, values):
@@ -242,8 +249,10 @@ def explore(
     window=(120.0, 360.0),
     n_points=None,
     chi=None,
+    flow="rpam",
+    **flow_params,
 ):
-    """Solve every model of one view once, under the RPAM field.
+    """Solve every model of one view once, under one flow (the RPAM field by default).
 
     Parameters
     ----------
@@ -279,6 +288,15 @@ def explore(
         Angle of dilatancy [deg], 0 <= chi < phi, given to the models with a dilatant form
         (``rpam._solve.DILATANT_MODELS``: their results carry D_v and eps_v); the others are
         drawn incompressible, and a note says so. None: every model incompressible.
+    flow : str
+        A flow of :data:`rpam.FLOWS` (default ``"rpam"``, eq 8). ``A`` and ``omega`` are
+        the RPAM field's; the other flows take their own keywords in ``flow_params``, as
+        :func:`rpam.solve` does: ``gamma_dot`` (simple-shear, cyclic-simple-shear),
+        ``rate`` [1/s] and ``angle`` [deg] (pure-shear), ``gamma_amplitude`` and ``shape``
+        (cyclic-simple-shear), ``flow_file`` (table). A duration by ``rotation`` needs the
+        RPAM field (whose axes turn at the steady rate omega).
+    **flow_params
+        The flow's keywords (see ``flow``).
 
     Returns
     -------
@@ -302,11 +320,37 @@ def explore(
     models = tuple(models)
     for m in models:
         get_model(m)
+    flow_name = choice("flow", flow, tuple(FLOWS))
+    if flow_name == "rpam":
+        flow_kw = {"A": A, "omega": omega, **flow_params}
+    else:
+        flow_kw = dict(flow_params)
+        if rotation is not None:
+            raise ParameterError("rotation", rotation, "a duration by rotation only with flow='rpam' "
+                                 "(the field whose axes turn steadily): give t_end [s]")
+    # the flow once, validated as solve validates it (a table is read and checked here)
+    fl, _, flow_p = build_flow(flow_name, defaults=DEFAULTS, isochoric=not dilatant_chi(chi), **flow_kw)
+    if flow_name == "rpam":
+        A, omega = flow_p["A"], flow_p["omega"]
+    isochoric = True  # a table with a trace is taken by the dilatant models only
+    if dilatant_chi(chi) and flow_name == "table":
+        try:
+            build_flow(flow_name, defaults=DEFAULTS, isochoric=True, **flow_kw)
+        except ParameterError:
+            isochoric = False
+    if not isochoric:
+        kept = tuple(m for m in models if m in DILATANT_MODELS)
+        if models and not kept:
+            raise ParameterError("models", ", ".join(models), "a model with a dilatant form ("
+                                 + ", ".join(DILATANT_MODELS) + ") for a table whose L11 + L22 != 0")
+        skipped = [m for m in models if m not in kept]
+        models = kept
     if rotation is not None:
         t_end = t_end_for_rotation(rotation, omega)
     t_end = in_range("t_end", t_end)
     if t_end > EXPLORE_MAX_T_END:
         raise ParameterError("t_end", t_end, f"0 < t_end <= {EXPLORE_MAX_T_END:g} [s] in the explorer")
+    fl.check_t_end(t_end)
     vals = _values(family, values)
     fixed = {"phi": phi, "h": h, "theta0": theta0}
 
@@ -326,11 +370,12 @@ def explore(
             )
 
     if method == "adaptive":
-        _check_adaptive_work(models, fixed, family, vals, A, omega, t_end, chi)
+        _check_adaptive_work(models, fixed, family, vals, fl, t_end, chi)
 
-    common = {"A": A, "omega": omega, "t_end": t_end, "n_points": n_points}
+    common = {"flow": flow_name, **flow_kw, "t_end": t_end, "n_points": n_points}
     curves = {}
-    notes = []
+    notes = [] if isochoric else [f"{get_model(m).title}: not drawn: the table changes volume "
+                                  "(L11 + L22 != 0) and this model is incompressible" for m in skipped]
     for m in models:
         spec = get_model(m)
         kw = dict(common)
@@ -365,8 +410,10 @@ def explore(
         flow = solve_batch("coaxial", **common)[0]
     bphi = list(vals) if family == "phi" else fixed["phi"]
     bounds = curves.get("free-rotating")
-    if bounds is None:
+    if bounds is None and isochoric:
         bounds = solve_batch("free-rotating", phi=bphi, **common)
+    elif bounds is None:  # the band is not derived for a material that changes volume
+        bounds = ()
 
     mean_i = {}
     for m, batch in curves.items():
@@ -385,7 +432,8 @@ def explore(
     params = {
         "models": models, "phi": phi, "h": h, "theta0": theta0, "A": A, "omega": omega,
         "t_end": t_end, "rotation": rotation, "method": method, "dt": dt, "family": family,
-        "values": vals, "window": tuple(window), "chi": chi,
+        "values": vals, "window": tuple(window), "chi": chi, "flow": flow_name,
+        **{k: v for k, v in flow_p.items() if v is not None and k not in ("A", "omega")},
     }
     return Exploration(
         params=MappingProxyType(params), models=models, curves=MappingProxyType(curves),

@@ -21,6 +21,8 @@ import hashlib
 import math
 import os
 import stat
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -66,7 +68,7 @@ class Flow:
     object is a flow of ``rpam.solve(model, flow=obj)`` and ``rpam.solve_batch`` if it has
 
     - ``rates(t)`` -> ``(D11, D22, D12, W12)`` [1/s], each an array of t's shape
-      (``t`` [s] is a float or an array); isochoric, |D11 + D22| <= 1e-9 max|D|;
+      (``t`` [s] is a float or an array); isochoric, ``|D11 + D22|`` <= 1e-9 max|D|;
 
     and optionally
 
@@ -135,7 +137,7 @@ class Flow:
         return 0.5 * np.unwrap(np.arctan2(Eb, Ea))
 
     def rate_scale(self) -> float:
-        """An upper bound of |D| and |W| [1/s], used to bound the work of a solve."""
+        """An upper bound of ``|D|`` and ``|W|`` [1/s], used to bound the work of a solve."""
         raise NotImplementedError
 
     def forcing_rate(self) -> float:
@@ -146,7 +148,7 @@ class Flow:
         """The largest radius of the strain-rate circle over all t [1/s]:
         max sqrt(D_alpha^2 + D_beta^2), eq (6). The rate models' right-hand side
         c (D_alpha sin 2 theta_T - D_beta cos 2 theta_T) - W12 changes with theta_T at
-        most 2 |c| times this, which sets Euler's stability limit."""
+        most 2 ``|c|`` times this, which sets Euler's stability limit."""
         raise NotImplementedError
 
     # What the integrators and the solver ask of a flow --------------------------------
@@ -359,7 +361,7 @@ class CyclicSimpleShearFlow(Flow):
     gamma_amplitude : float
         The strain amplitude gamma_a [-], > 0.
     shape : {"triangle", "sine"}
-        ``triangle``: |d gamma/dt| = gamma_dot throughout; gamma goes 0 -> +gamma_a ->
+        ``triangle``: ``|d gamma/dt|`` = gamma_dot throughout; gamma goes 0 -> +gamma_a ->
         -gamma_a -> +gamma_a ..., reversing at t = gamma_a/gamma_dot, 3 gamma_a/gamma_dot, ...
         ``sine``: gamma = gamma_a sin(gamma_dot t / gamma_a), the same peak rate.
 
@@ -489,10 +491,10 @@ TABLE_HEADER = ("t_s", "L11_per_s", "L12_per_s", "L21_per_s", "L22_per_s")
 MAX_TABLE_ROWS = 10**6
 #: Largest table file [bytes] (50 MB), checked before it is read.
 MAX_TABLE_BYTES = 50 * 10**6
-#: |L11 + L22| <= TABLE_TRACE_TOL x max|L| (over the table) at every row: the models are
+#: ``|L11 + L22|`` <= TABLE_TRACE_TOL x max|L| (over the table) at every row: the models are
 #: incompressible, so the table must be isochoric to round-off.
 TABLE_TRACE_TOL = 1e-9
-#: Largest |L_ij| of a table [1/s], the bound of A and gamma_dot (keeps every solve finite).
+#: Largest ``|L_ij|`` of a table [1/s], the bound of A and gamma_dot (keeps every solve finite).
 TABLE_RATE_MAX = 100.0
 
 
@@ -609,6 +611,13 @@ def _short(text, n=40):
     return repr(text if len(text) <= n else text[:n] + "...")
 
 
+#: Tables kept parsed by :func:`read_table`, keyed by name, SHA-256 and the isochoric check
+#: (a view solves every model with the same file: it is read each time, parsed once).
+TABLES_KEPT = 4
+_tables: OrderedDict = OrderedDict()
+_tables_lock = threading.Lock()
+
+
 def read_table(path, *, isochoric=True) -> TableFlow:
     """Read and check a table of L(t) (see :class:`TableFlow`); ParameterError naming the
     file and the first failing row otherwise.
@@ -616,9 +625,9 @@ def read_table(path, *, isochoric=True) -> TableFlow:
     The checks, in order: a path without control characters; an existing regular file
     (not a directory) of at most :data:`MAX_TABLE_BYTES`, checked before it is read;
     text (UTF-8, no NUL byte); the header :data:`TABLE_HEADER`; five numbers per row,
-    finite, |L_ij| <= :data:`TABLE_RATE_MAX`; t_s starting at 0 and strictly increasing;
+    finite, ``|L_ij|`` <= :data:`TABLE_RATE_MAX`; t_s starting at 0 and strictly increasing;
     at least 2 and at most :data:`MAX_TABLE_ROWS` rows; and, with ``isochoric``,
-    |L11 + L22| <= :data:`TABLE_TRACE_TOL` x max|L| at every row.
+    ``|L11 + L22|`` <= :data:`TABLE_TRACE_TOL` x max|L| at every row.
     """
     if isinstance(path, bytes) or not isinstance(path, (str, os.PathLike)):
         raise ParameterError("flow_file", path, "a file name (str or path)")
@@ -658,6 +667,12 @@ def read_table(path, *, isochoric=True) -> TableFlow:
         raise _table_error(p, "a text file (UTF-8), not binary",
                            f"line {line}: byte {exc.start} is not UTF-8") from None
     sha = hashlib.sha256(data).hexdigest()
+    key = (p, sha, bool(isochoric))
+    with _tables_lock:
+        hit = _tables.get(key)
+        if hit is not None:  # the same bytes under the same name: parsed and checked before
+            _tables.move_to_end(key)
+            return hit
     header = ",".join(TABLE_HEADER)
     rows: list[str] = []
     lines: list[int] = []
@@ -728,7 +743,12 @@ def read_table(path, *, isochoric=True) -> TableFlow:
         if bad.any():
             first(bad, f"|L11 + L22| <= {TABLE_TRACE_TOL:g} x max|L| (isochoric: the models are "
                   f"incompressible)", lambda k: f"L11 + L22 = {float(L[k, 0] + L[k, 3])!r}, max|L| = {scale!r}")
-    return TableFlow(t=t, L=L, path=p, sha256=sha)
+    fl = TableFlow(t=t, L=L, path=p, sha256=sha)
+    with _tables_lock:
+        _tables[key] = fl
+        while len(_tables) > TABLES_KEPT:
+            _tables.popitem(last=False)
+    return fl
 
 
 # --- any object with rates(t): the Python flow protocol -------------------------------------
@@ -860,6 +880,7 @@ class PythonFlow(Flow):
 
 
 # --- the registry ---------------------------------------------------------------------------
+#: Flow name -> its class: the names ``rpam.solve(..., flow=NAME)`` and ``rpam solve --flow`` take.
 FLOWS = {
     "rpam": RPAMFlow,
     "simple-shear": SimpleShearFlow,

@@ -122,3 +122,78 @@ def test_state_at_is_the_nearest_sample():
 def test_band_deviation_is_plus_minus_half_phi():
     lo, hi = rpam.band_deviation(rpam.solve("free-rotating", phi=35.0))
     assert np.allclose(lo, -17.5) and np.allclose(hi, 17.5)
+
+
+# --- the explorer's view under every flow ---------------------------------------------------
+FLOW_CASES = {
+    "simple-shear": dict(gamma_dot=0.1),
+    "pure-shear": dict(rate=0.1, angle=10.0),
+    "cyclic-simple-shear": dict(gamma_amplitude=0.05, gamma_dot=0.01, shape="sine"),
+}
+
+
+@pytest.mark.parametrize("flow", sorted(FLOW_CASES))
+def test_explore_under_a_flow_equals_solve(flow):
+    """Each curve of a view under a flow is solve's under the same flow, bit for bit, and
+    the strain path is that flow's (not the RPAM circle)."""
+    kw = FLOW_CASES[flow]
+    x = explore(["double-shearing", "revised-double-shearing", "coaxial"], flow=flow, t_end=30.0, **kw)
+    for m in x.models:
+        want = rpam.solve(m, phi=35.0 if m != "coaxial" else None, h=2.0 if m.startswith("revised") else None,
+                          t_end=30.0, flow=flow, **kw)
+        got = x.result(m)
+        assert got.flow == flow
+        assert np.array_equal(got.theta_T.filled(np.nan), want.theta_T.filled(np.nan), equal_nan=True)
+    assert x.params["flow"] == flow and all(x.params[k] == v for k, v in kw.items())
+    assert x.flow.flow == flow
+    ref = rpam.solve("coaxial", t_end=30.0, flow=flow, **kw)
+    assert np.array_equal(x.flow.E_alpha, ref.E_alpha) and np.array_equal(x.flow.E_beta, ref.E_beta)
+    assert x.bounds[0].flow == flow
+
+
+def test_explore_table_flow_is_read_once_per_content(tmp_path):
+    """A view of a table flow solves every model with the table (checked once per content:
+    the same bytes are parsed once), and its strain path is the table's."""
+    t = np.linspace(0.0, 10.0, 101)
+    L = np.zeros((t.size, 4))
+    L[:, 1] = 0.1  # simple shear, L12 = gamma_dot
+    path = tmp_path / "L.csv"
+    rows = "\n".join(",".join(repr(float(v)) for v in (a, *row)) for a, row in zip(t, L))
+    path.write_text("t_s,L11_per_s,L12_per_s,L21_per_s,L22_per_s\n" + rows + "\n")
+    x = explore(["double-shearing", "coaxial"], flow="table", flow_file=str(path), t_end=10.0)
+    ss = explore(["double-shearing", "coaxial"], flow="simple-shear", gamma_dot=0.1, t_end=10.0)
+    assert np.allclose(x.result("double-shearing").theta_T, ss.result("double-shearing").theta_T, atol=1e-8)
+    assert np.allclose(x.flow.E_beta, ss.flow.E_beta, atol=1e-12)
+    assert x.params["flow_file"] == str(path) and len(x.params["flow_file_sha256"]) == 64
+    assert rpam.read_table(path) is rpam.read_table(path)  # parsed once for the same bytes
+    with pytest.raises(ParameterError, match="t_end <= 10.0 s, the last time of flow_file"):
+        explore(["coaxial"], flow="table", flow_file=str(path), t_end=11.0)
+
+
+@pytest.mark.parametrize("kwargs, name, text", [
+    (dict(flow="pure-shear", rate=0.1, rotation=360.0), "rotation", "only with flow='rpam'"),
+    (dict(flow="pure-shear"), "rate", "required with flow='pure-shear'"),
+    (dict(flow="simple-shear", gamma_dot=0.1, rate=0.2), "rate", "only with flow='pure-shear'"),
+    (dict(flow="no-such-flow"), "flow", "rpam"),
+    (dict(flow="cyclic-simple-shear", gamma_dot=0.01, gamma_amplitude=0.05, shape="square"), "shape", "triangle"),
+    (dict(flow="table", flow_file="/nonexistent/L.csv"), "flow_file", "no such file"),
+    (dict(flow="simple-shear", gamma_dot=100.0, t_end=200.0), "t_end", "gamma_dot or h"),
+])
+def test_explore_refuses_a_bad_flow_naming_the_parameter(kwargs, name, text):
+    with pytest.raises(ParameterError) as err:
+        explore(["double-shearing"], **kwargs)
+    assert err.value.name == name and text in str(err.value)
+
+
+def test_explore_a_table_that_changes_volume_draws_the_dilatant_models_only(tmp_path):
+    path = tmp_path / "dil.csv"
+    path.write_text("t_s,L11_per_s,L12_per_s,L21_per_s,L22_per_s\n0,0.002,0.05,0,0\n20,0.002,0.05,0,0\n")
+    x = explore(["double-shearing", "coaxial", "free-rotating"], flow="table", flow_file=str(path), chi=5.0)
+    assert x.models == ("double-shearing",) and tuple(x.bounds) == ()
+    assert sum("not drawn: the table changes volume" in n for n in x.notes) == 2
+    r = rpam.solve("double-shearing", phi=35.0, chi=5.0, flow="table", flow_file=str(path))
+    assert np.array_equal(x.result("double-shearing").eps_v, r.eps_v)
+    with pytest.raises(ParameterError, match="a model with a dilatant form"):
+        explore(["coaxial"], flow="table", flow_file=str(path), chi=5.0)
+    with pytest.raises(ParameterError, match="isochoric"):
+        explore(["double-shearing"], flow="table", flow_file=str(path))

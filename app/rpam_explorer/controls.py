@@ -12,6 +12,7 @@ import math
 
 import panel as pn
 
+from .flow_controls import FLOW_CONTROLS, FlowControls
 from .state import CONTROLS, CURSOR_STEPS
 from .workarounds import no_debounce, one_message
 
@@ -65,38 +66,49 @@ class Controls:
                                        width=300, css_classes=["rpam-download"])
         self.messages = {c: pn.pane.Alert("", alert_type="danger", visible=False, margin=(0, 10),
                                           css_classes=["rpam-message", f"rpam-msg-{c}"])
-                         for c in CONTROLS}
+                         for c in CONTROLS if c not in FLOW_CONTROLS}
+        # the flow selector; its parameter boxes are built when another flow is first chosen
+        self.flow = FlowControls(state, w, self.messages, sl)
         # "= 0.04π" under A and omega where the value is such a multiple (pi_multiple)
         self.pi_text = {name: pn.pane.HTML("", css_classes=[f"rpam-pi-{name}"], margin=(0, 10))
                         for name in ("A", "omega")}
         self.show_pi(state)
+        state.param.watch(lambda e: self.show_pi(state), ["flow"])  # the π multiples are the field's
         for widget in w.values():
             one_message(widget)
 
     def show(self, messages):
         """Show ``messages`` ({control: text}) and hide every other message pane; a pane
-        whose text stays the same is not touched (each set is a websocket message)."""
+        whose text stays the same is not touched (each set is a websocket message). A
+        message of a flow box not built (a link's table flow, refused) shows under the flow."""
+        messages = dict(messages)
+        for c in [c for c in messages if c not in self.messages]:
+            text = messages.pop(c)
+            to = "flow" if c in FLOW_CONTROLS else "other"
+            messages[to] = (messages[to] + " " if to in messages else "") + text
         for c, pane in self.messages.items():
-            text = messages.get(c, "")
+            text = self.flow.shown(messages.get(c, ""))
             if pane.object != text:
                 pane.param.update(object=text, visible=bool(text))
 
     def show_pi(self, state):
         """The π multiple of A and omega beside their boxes (or nothing)."""
         for name, unit in (("A", "1/s"), ("omega", "rad/s")):
-            k = pi_multiple(getattr(state, name))
+            k = pi_multiple(getattr(state, name)) if state.flow == "rpam" else None
             text = "" if k is None else f"<p>= {k}π {unit}</p>"
             if self.pi_text[name].object != text:
                 self.pi_text[name].object = text
 
     def sidebar(self):
         w, m = self.widgets, self.messages
-        return pn.Column(
+        col = pn.Column(
             pn.pane.Markdown("### Models"), w["models"], m["models"],
             pn.pane.Markdown("### Material"),
             w["phi"], m["phi"], w["h"], m["h"], w["theta0"], m["theta0"], w["chi"], m["chi"],
-            pn.pane.Markdown("### Designed field (eq 8)"),
+            pn.pane.Markdown("### Flow: the loading path"),
+            w["flow"], m["flow"],
             w["A"], self.pi_text["A"], m["A"], w["omega"], self.pi_text["omega"], m["omega"],
+            *([self.flow.area] if self.flow.area is not None else []),
             pn.pane.Markdown("### Duration and integration"),
             w["duration"], w["t_end"], m["t_end"], w["rotation"], m["rotation"],
             w["method"], m["method"], w["dt"], m["dt"],
@@ -108,3 +120,6 @@ class Controls:
             w["csv_model"], self.download,
             width=340, scroll=False,
         )
+        if self.flow.area is None:  # the flow's boxes go after omega's message when built
+            self.flow.place = lambda area: col.insert(col.objects.index(m["omega"]) + 1, area)
+        return col

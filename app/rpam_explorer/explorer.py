@@ -231,6 +231,10 @@ class Explorer(pn.viewable.Viewer):
                 if e.name == "family" and e.new != "none" and e.new != e.old:
                     # a sensible default list for the newly varied parameter
                     self.state.family_values = DEFAULT_VALUES[e.new]
+                if e.name == "flow" and e.new != "rpam" and self.state.duration == "rotation":
+                    # a duration by rotation is the RPAM field's: keep the duration, in seconds
+                    t_end = self._view.params["t_end"] if self._view is not None else self.state.t_end
+                    self.state.param.update(duration="t_end", t_end=float(t_end))
             self._solve()
         finally:
             self._busy = False
@@ -300,7 +304,7 @@ class Explorer(pn.viewable.Viewer):
         """Set every parameter a preset of rpam.PRESETS names (one solve follows)."""
         p = rpam.get_preset(name)
         update = {"models": [m for m in MODEL_ORDER if m in p["models"]], "duration": "t_end",
-                  "method": p.get("method", "adaptive")}
+                  "method": p.get("method", "adaptive"), "flow": "rpam"}  # the paper's field
         for key in ("phi", "h", "theta0", "A", "omega", "t_end"):
             if key in p:
                 update[key] = float(p[key])
@@ -390,6 +394,7 @@ class Explorer(pn.viewable.Viewer):
         if self.element is not None:
             self.element.release()
         self.lockmap = None
+        self.controls.flow.release()
         self.curves.release()
         if self._tabs is not None:
             drop_links(self._tabs)

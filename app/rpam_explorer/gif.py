@@ -94,7 +94,8 @@ def solve_settings(view):
     out = {}
     for m in view.models:
         r = view.result(m)
-        kw = {k: v for k, v in r.params.items() if v is not None}
+        # the table's SHA-256 is a record, not an input (an upload is never rewritten)
+        kw = {k: v for k, v in r.params.items() if v is not None and k != "flow_file_sha256"}
         kw["flow"] = r.flow
         if r.method != "explicit":
             kw["method"] = r.method

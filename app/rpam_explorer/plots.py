@@ -141,6 +141,27 @@ def bounds_data(view, x_axis):
     return out
 
 
+#: The strain-path plot's title per flow (the RPAM field's path is the paper's two circles).
+STRAIN_TITLES = {"rpam": "Strain path (eq 13): E circle and D circle",
+                 "simple-shear": "Strain path: simple shear (E and D)",
+                 "pure-shear": "Strain path: pure shear (E and D)",
+                 "cyclic-simple-shear": "Strain path: cyclic simple shear (E and D)",
+                 "table": "Strain path: the table's L(t) (E and D)"}
+
+
+def strain_title(flow):
+    return STRAIN_TITLES.get(flow, "Strain path (E and D)")
+
+
+def flow_key(view):
+    """What the strain path of ``view`` depends on: its flow, the flow's parameters (a
+    table by its SHA-256) and the times."""
+    r = view.flow
+    p = r.params
+    return (r.flow, *(p.get(k) for k in ("A", "omega", "gamma_dot", "rate", "angle", "gamma_amplitude",
+                                          "shape", "flow_file_sha256")), p["t_end"], r.t.size)
+
+
 def strain_data(view):
     r = view.flow
     return {
@@ -277,7 +298,7 @@ class Figures:
         common = dict(tools=tools, sizing_mode="stretch_width", height=380,
                       output_backend="canvas", toolbar_location="above")
         # --- strain path ---
-        self.strain = figure(title="Strain path (eq 13): E circle and D circle", match_aspect=True,
+        self.strain = figure(title=strain_title("rpam"), match_aspect=True,
                              x_axis_label="E_α [-],  D_α [1/s]", y_axis_label="E_β [-],  D_β [1/s]",
                              **common)
         self.src_E = self._cds({"x": [], "y": []}, name="strain-E")
@@ -389,8 +410,12 @@ class Figures:
         whose content cannot have changed (the strain path when only the model's parameters
         moved, models not shown) are left alone, so that less goes over the websocket."""
         p = view.params
-        self._set(self.src_E, "E", (p["A"], p["omega"], p["t_end"]), lambda: strain_data(view)["E"])
-        self._set(self.src_D, "D", (p["A"], p["omega"], p["t_end"]), lambda: strain_data(view)["D"])
+        fkey = flow_key(view)
+        self._set(self.src_E, "E", fkey, lambda: strain_data(view)["E"])
+        self._set(self.src_D, "D", fkey, lambda: strain_data(view)["D"])
+        title = strain_title(p.get("flow", "rpam"))
+        if self.strain.title.text != title:
+            self.strain.title.text = title
         for m in MODEL_ORDER:
             shown = m in view.curves
             self._set(self.src_theta[m], ("theta", m), None if shown else "empty",

@@ -12,11 +12,12 @@ import math
 from urllib.parse import urlencode
 
 #: Query keys holding one number, by explorer parameter.
-NUMBERS = ("phi", "h", "theta0", "chi", "A", "omega", "t_end", "rotation", "dt", "window_lo", "window_hi")
+NUMBERS = ("phi", "h", "theta0", "chi", "A", "omega", "gamma_dot", "rate", "angle", "gamma_amplitude",
+           "t_end", "rotation", "dt", "window_lo", "window_hi")
 #: Query keys holding a whole number, with its allowed range.
 INTEGERS = {"cursor": (0, 200)}
 #: Query keys holding one of a few words.
-WORDS = ("duration", "method", "family", "x_axis", "layout")
+WORDS = ("flow", "shape", "duration", "method", "family", "x_axis", "layout")
 #: Every key the explorer writes (and reads).
 KEYS = ("models",) + NUMBERS + WORDS + ("values",) + tuple(INTEGERS)
 MAX_TEXT = 500

@@ -26,13 +26,21 @@ DEFAULT_VALUES = {
     "h": "0.5, 1, 1.5, 2, 3, 5",
 }
 #: The settings that make a new solve (the others only move what is shown).
-INPUTS = ("models", "phi", "h", "theta0", "chi", "A", "omega", "duration", "t_end", "rotation",
+INPUTS = ("models", "phi", "h", "theta0", "chi", "flow", "A", "omega", "gamma_dot", "rate", "angle",
+          "gamma_amplitude", "shape", "flow_file", "duration", "t_end", "rotation",
           "method", "dt", "family", "family_values", "window_lo", "window_hi")
+#: The settings of each flow (rpam's FLOW_PARAMETERS, by the state's names).
+FLOW_SETTINGS = {"rpam": ("A", "omega"), "simple-shear": ("gamma_dot",), "pure-shear": ("rate", "angle"),
+                 "cyclic-simple-shear": ("gamma_amplitude", "gamma_dot", "shape"), "table": ("flow_file",)}
 #: Settings of what is shown, not of the solve (in the link too).
 VIEW_SETTINGS = ("x_axis", "cursor", "layout")
 #: Controls whose messages are shown next to them.
-CONTROLS = ("models", "phi", "h", "theta0", "chi", "A", "omega", "t_end", "rotation", "method", "dt",
+CONTROLS = ("models", "phi", "h", "theta0", "chi", "flow", "A", "omega", "gamma_dot", "rate", "angle",
+            "gamma_amplitude", "shape", "flow_file", "t_end", "rotation", "method", "dt",
             "family", "values", "window", "url", "other")
+#: The flows offered, by label.
+FLOW_LABELS = {"RPAM field (eq 8)": "rpam", "Simple shear": "simple-shear", "Pure shear": "pure-shear",
+               "Cyclic simple shear": "cyclic-simple-shear", "Table of L(t) (a CSV file)": "table"}
 
 
 class SessionState(param.Parameterized):
@@ -48,8 +56,17 @@ class SessionState(param.Parameterized):
     theta0 = param.Number(rpam.DEFAULTS["theta0"], softbounds=(-90.0, 180.0), step=0.5,
                           label="θ_T⁰, initial stress axis [°]")
     chi = param.Number(0.0, step=0.5, label="χ, angle of dilatancy [°] (0: incompressible)")
+    flow = param.Selector(default="rpam", objects=FLOW_LABELS, label="Flow (the loading path)")
     A = param.Number(rpam.DEFAULTS["A"], step=0.001, label="A, rate amplitude [1/s]")
     omega = param.Number(rpam.DEFAULTS["omega"], step=0.001, label="ω, rotation rate of the field [rad/s]")
+    gamma_dot = param.Number(0.01, step=0.001, label="γ̇, shear rate [1/s] (cyclic: its magnitude)")
+    rate = param.Number(0.01, step=0.001, label="D, principal stretching rate [1/s]")
+    angle = param.Number(0.0, step=1.0, label="Angle of the stretching axis to X [°]")
+    gamma_amplitude = param.Number(0.05, step=0.01, label="γ_a, shear strain amplitude [-]")
+    shape = param.Selector(default="triangle", objects={"triangle (constant |γ̇|)": "triangle",
+                                                        "sine": "sine"}, label="Wave form of γ(t)")
+    #: the uploaded table: a file of this session's own (not in the link: a link cannot carry it)
+    flow_file = param.String("", label="Table of L(t)")
     duration = param.Selector(default="t_end",
                               objects={"t_end [s]": "t_end", "rotation of θ_D [°]": "rotation"},
                               label="Duration given as")
@@ -98,6 +115,7 @@ class SessionState(param.Parameterized):
         return {"models": list(MODEL_ORDER), "duration": list(self.param.duration.objects),
                 "method": list(self.param.method.objects),
                 "family": list(self.param.family.objects),
+                "flow": list(self.param.flow.objects), "shape": list(self.param.shape.objects),
                 "x_axis": list(self.param.x_axis.objects),
                 "layout": list(self.param.layout.objects)}
 
@@ -110,8 +128,17 @@ def explore_kwargs(s):
         vals, err = query.parse_values(s["family_values"])
         if err:
             raise rpam.ParameterError("values", s["family_values"], err)
+    flow = s["flow"]
+    if flow == "table" and not s["flow_file"]:
+        raise rpam.ParameterError("flow_file", None, "a table of L(t) uploaded under the flow (a CSV "
+                                  "with the header t_s,L11_per_s,L12_per_s,L21_per_s,L22_per_s); "
+                                  "a link cannot carry the file")
+    flow_kw = {k: (s[k] or None) if k == "flow_file" else s[k] for k in FLOW_SETTINGS.get(flow, ())}
+    if flow == "rpam":
+        flow_kw = {}
     return dict(
         phi=s["phi"], h=s["h"], theta0=s["theta0"], A=s["A"], omega=s["omega"],
+        flow=flow, **flow_kw,
         t_end=s["t_end"], rotation=s["rotation"] if s["duration"] == "rotation" else None,
         method=s["method"], dt=s["dt"] if s["method"] == "euler" else None,
         family=fam, values=vals, window=(s["window_lo"], s["window_hi"]),
@@ -138,4 +165,5 @@ def control_of(err, kwargs, duration):
 
 #: Settings reset together when the solver blames a control (a link's values).
 RESET = {"window": ("window_lo", "window_hi"), "rotation": ("rotation", "duration"),
-         "dt": ("dt", "method"), "values": ("family_values", "family"), "other": ()}
+         "dt": ("dt", "method"), "values": ("family_values", "family"), "flow_file": ("flow_file", "flow"),
+         "other": ()}

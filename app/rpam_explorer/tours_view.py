@@ -42,7 +42,7 @@ def explorer_settings(step):
     """The explorer's settings for a tour step (rpam.step_parameters, renamed to the
     session state's parameters; no value is changed)."""
     p = rpam.step_parameters(step)
-    out = {"models": [m for m in MODEL_ORDER if m in p["models"]], "method": "adaptive",
+    out = {"models": [m for m in MODEL_ORDER if m in p["models"]], "method": "adaptive", "flow": "rpam",
            "phi": float(p["phi"]), "h": float(p["h"]), "theta0": float(p["theta0"]),
            "A": float(p["A"]), "omega": float(p["omega"]), "duration": p["duration"],
            "t_end": float(p["t_end"]), "rotation": float(p["rotation"]), "x_axis": p["x_axis"]}
