@@ -12,7 +12,7 @@ __version__ = "0.1.0"
 
 from ._animate import animate, render_frame
 from ._analysis import Response, classify, mean_deviation, rotation_of, window_mean_i
-from ._calibrate import Calibration, CalibrationGrid, calibrate_grid, calibrate_h
+from ._calibrate import Calibration, CalibrationCurves, CalibrationGrid, calibrate_grid, calibrate_h, fig6_curves
 from ._element import (
     SQUARE,
     DeformationGradient,
@@ -28,6 +28,7 @@ from ._element import (
     stress_state,
 )
 from ._explore import Exploration, band_deviation, depends_on, explore, state_at, t_end_for_rotation
+from ._fit import Comparison, FitResult, Interval, compare, fit
 from ._flows import FLOWS, CyclicSimpleShearFlow, Flow, PureShearFlow, RPAMFlow, SimpleShearFlow, TableFlow, read_table
 from ._lockmap import (
     LOCK_WINDOW,
@@ -46,6 +47,7 @@ from ._lockmap import (
     sin_phi_star,
     where,
 )
+from ._measured import Measured, read_measured
 from ._models import (
     MODELS,
     ModelSpec,
@@ -118,6 +120,15 @@ __all__ = [
     "calibrate_grid",
     "Calibration",
     "CalibrationGrid",
+    "fig6_curves",
+    "CalibrationCurves",
+    "read_measured",
+    "Measured",
+    "fit",
+    "compare",
+    "FitResult",
+    "Comparison",
+    "Interval",
     "reproduce",
     "reduction",
     "sin_phi_star",

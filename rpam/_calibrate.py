@@ -13,6 +13,7 @@ Degrees at the boundary.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass
@@ -22,7 +23,7 @@ import numpy as np
 from ._analysis import _window, classify, window_batch, window_mean_i
 from ._validate import ParameterError, array_in_range, real_scalar
 
-__all__ = ["calibrate_h", "calibrate_grid", "Calibration", "CalibrationGrid"]
+__all__ = ["calibrate_h", "calibrate_grid", "fig6_curves", "Calibration", "CalibrationGrid", "CalibrationCurves"]
 
 MODEL = "revised-double-shearing"
 
@@ -487,7 +488,7 @@ def calibrate_h(
     A, omega : float, optional
         The field [1/s], [rad/s]; defaults 0.04 pi, 0.1 pi.
     window : (float, float)
-        Rotation |theta_D - theta_D^0| [deg] averaged over, default (120, 720).
+        Rotation ``|theta_D - theta_D^0|`` [deg] averaged over, default (120, 720).
     h_range : (float, float)
         Range of h [-] searched, default (0.05, 100).
 
@@ -515,3 +516,118 @@ def calibrate_h(
         [phi], [i_target], tol, theta0=theta0, A=A, omega=omega, window=window, h_range=h_range,
     )
     return grid.calibration(0, 0)
+
+
+# --- Fig 6's curves ------------------------------------------------------------------------
+#: phi [deg] of the one calibration per target that :func:`fig6_curves` scales.
+FIG6_PHI_REF = 30.0
+
+
+@dataclass(frozen=True, eq=False)
+class CalibrationCurves:
+    """h against phi for each averaged i (Fig 6), from :func:`fig6_curves`.
+
+    Attributes
+    ----------
+    phi : ndarray, shape (n_phi,)
+        [deg]
+    i_target : ndarray, shape (n_i,)
+        The averaged i of each curve [deg].
+    h, h_low, h_high : ndarray, shape (n_i, n_phi)
+        The calibrated h [-] and the interval keeping i within +/- ``tol`` (nan where the
+        target is unreachable).
+    h_over_sin_phi : ndarray, shape (n_i,)
+        The constant h / sin(phi) of each curve [-].
+    reason : tuple of str
+        "" per curve where calibrated, else why not (at :data:`FIG6_PHI_REF`).
+    tol : float
+        [deg]
+    settings : dict
+        theta0 [deg], A [1/s], omega [rad/s], window [deg], phi_ref [deg].
+    """
+
+    phi: np.ndarray
+    i_target: np.ndarray
+    h: np.ndarray
+    h_low: np.ndarray
+    h_high: np.ndarray
+    h_over_sin_phi: np.ndarray
+    reason: tuple
+    tol: float
+    settings: dict
+
+
+def fig6_curves(i_targets=None, *, phi=None, tol=None, theta0=None, A=None, omega=None, window=None):
+    """Fig 6: the h of the revised double-shearing model against phi, one curve per averaged i.
+
+    Eq (30) holds h and phi only as h / sin(phi) (docs/theory.md), so for fixed theta_T^0,
+    A, omega and window the calibrated h of a target is c sin(phi) with c constant: one
+    calibration per target at phi = :data:`FIG6_PHI_REF` (:func:`calibrate_grid`) gives
+    every curve exactly, where a grid calibrates each phi again (the test checks the two
+    agree to the root tolerance). The result is kept per process (it is immutable), so a
+    chart of it costs one calibration per setting.
+
+    Parameters
+    ----------
+    i_targets : sequence of float, optional
+        Averaged i of the curves [deg], each < 0; default the paper's -5 ... -30 deg.
+    phi : sequence of float, optional
+        Angles of internal friction [deg], 0 < phi <= 90; default 20 ... 50 deg by 0.5 deg.
+    tol, theta0, A, omega, window : optional
+        As :func:`calibrate_grid` [deg, deg, 1/s, rad/s, deg]; defaults the Fig 6 preset's.
+
+    Returns
+    -------
+    CalibrationCurves
+
+    Raises
+    ------
+    ParameterError
+        For an input out of range (a target >= 0 among them).
+    """
+    from ._presets import get_preset
+
+    p = get_preset("fig6")
+    targets = tuple(float(real_scalar("i_target", v)) for v in (p["i_targets"] if i_targets is None else i_targets))
+    for v in targets:
+        if not v < 0:
+            raise ParameterError("i_target", v, "an averaged i < 0 [deg] (the locked branch)")
+    if phi is None:
+        lo, hi, _ = (float(x) for x in p["phi"])
+        phi = np.linspace(lo, hi, int(round((hi - lo) / 0.5)) + 1)
+    phis = tuple(float(x) for x in np.atleast_1d(array_in_range("phi", phi)).ravel())
+    for v in phis:
+        if not v > 0:
+            raise ParameterError("phi", v, "0 < phi <= 90 [deg]")
+    key = (targets, phis,
+           float(p["tol_deg"] if tol is None else real_scalar("tol", tol)),
+           float(p["theta0"] if theta0 is None else real_scalar("theta0", theta0)),
+           float(p["A"] if A is None else real_scalar("A", A)),
+           float(p["omega"] if omega is None else real_scalar("omega", omega)),
+           tuple(float(w) for w in (p["window_deg"] if window is None else _window(window))))
+    return _fig6_curves(*key)
+
+
+@functools.lru_cache(maxsize=8)
+def _fig6_curves(targets, phis, tol, theta0, A, omega, window):
+    g = calibrate_grid([FIG6_PHI_REF], list(targets), tol, theta0=theta0, A=A, omega=omega, window=window)
+    s_ref = math.sin(math.radians(FIG6_PHI_REF))
+    sin_phi = np.sin(np.radians(np.array(phis)))
+
+    def scaled(a):
+        out = (np.asarray(a, dtype=float)[0] / s_ref)[:, None] * sin_phi[None, :]
+        out.setflags(write=False)
+        return out
+
+    ratio = np.asarray(g.h, dtype=float)[0] / s_ref
+    ratio.setflags(write=False)
+    phi_a = np.array(phis)
+    i_a = np.array(targets)
+    for a in (phi_a, i_a):
+        a.setflags(write=False)
+    reason = tuple("" if not r else f"at phi = {FIG6_PHI_REF:g} deg: {r}" for r in g.reason[0])
+    return CalibrationCurves(
+        phi=phi_a, i_target=i_a, h=scaled(g.h), h_low=scaled(g.h_low), h_high=scaled(g.h_high),
+        h_over_sin_phi=ratio, reason=reason, tol=tol,
+        settings={"theta0": theta0, "A": A, "omega": omega, "window": window, "phi_ref": FIG6_PHI_REF},
+    )

@@ -149,3 +149,38 @@ def test_agrees_with_the_dimensionless_reduction(c35):
     # rpam.h_for_mean_i solves the one-parameter equation du/dtau = 1 + a cos u - b cos tau
     # (docs/theory.md) independently of this grid-and-root search on eq (30)
     assert c35.h == pytest.approx(float(rpam.h_for_mean_i(-25.0, phi=35.0)), rel=1e-6)
+
+
+# --- Fig 6's curves from the exact scaling h ~ sin(phi) of eq (30) -----------------------------
+def test_fig6_curves_equal_a_direct_calibration_at_every_phi(grid):
+    """One calibration per target at the reference phi, scaled by sin(phi): the same h as a
+    calibration at each phi (the grid fixture: phi 20..50, i -5, -15, -30) to the
+    calibration's own root tolerance."""
+    c = rpam.fig6_curves([-5.0, -15.0, -30.0], phi=[20.0, 30.0, 40.0, 50.0])
+    assert c.h.shape == (3, 4) and c.phi.tolist() == [20.0, 30.0, 40.0, 50.0]
+    assert np.allclose(c.h, grid.h.T, rtol=2e-5)
+    assert np.allclose(c.h_low, grid.h_low.T, rtol=2e-5) and np.allclose(c.h_high, grid.h_high.T, rtol=2e-5)
+    assert np.allclose(c.h / np.sin(np.radians(c.phi)), c.h_over_sin_phi[:, None], rtol=1e-12)
+    assert not c.h.flags.writeable and not c.phi.flags.writeable
+    assert rpam.fig6_curves([-5.0, -15.0, -30.0], phi=[20.0, 30.0, 40.0, 50.0]) is c  # kept per process
+
+
+def test_fig6_curves_default_is_the_papers_figure():
+    c = rpam.fig6_curves()
+    p = rpam.get_preset("fig6")
+    assert c.i_target.tolist() == list(p["i_targets"])
+    assert c.phi[0] == 20.0 and c.phi[-1] == 50.0
+    assert c.settings["window"] == tuple(p["window_deg"]) and c.tol == p["tol_deg"]
+    # REPRODUCTION.md: at phi = 35 deg, i = -25 deg needs h = 1.928 (calibrate_h's doctest)
+    k = list(c.i_target).index(-25.0)
+    assert float(np.interp(35.0, c.phi, c.h[k])) == pytest.approx(1.928, abs=2e-3)
+    # each curve rises with phi; a larger |i| needs a smaller h
+    assert np.all(np.diff(c.h, axis=1) > 0) and np.all(np.diff(c.h[:, 10]) < 0)
+
+
+def test_fig6_curves_name_an_unreachable_target():
+    c = rpam.fig6_curves([-20.0, -70.0], phi=[30.0, 40.0])
+    assert np.all(np.isfinite(c.h[0])) and np.all(np.isnan(c.h[1]))
+    assert c.reason[0] == "" and "slips" in c.reason[1] and "at phi = 30 deg" in c.reason[1]
+    with pytest.raises(ParameterError):
+        rpam.fig6_curves([5.0])

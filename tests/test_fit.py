@@ -1,0 +1,476 @@
+"""Measured data, rpam.fit, rpam.compare and the `rpam fit` command (issue 16, parts 1-4).
+
+Every data set is seeded; numbers are asserted, never wall-clock times.
+"""
+
+import json
+import math
+import os
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import rpam
+from rpam import Measured, ParameterError, compare, fit, read_measured
+from rpam._cli import main
+from rpam._fit import _wrap
+from rpam._measured import MAX_MEASURED_BYTES, MAX_MEASURED_ROWS
+
+REVISED = "revised-double-shearing"
+
+
+def noisy(model, sigma, seed, *, n=101, known=True, **kw):
+    """A solve with Gaussian noise on theta_T, as Measured (sigma given or not)."""
+    r = rpam.solve(model, n_points=n, **kw)
+    y = np.asarray(r.theta_T) + np.random.default_rng(seed).normal(0.0, sigma, n)
+    return Measured.from_arrays(r.t, theta_T=y, sigma=sigma if known else None)
+
+
+@pytest.fixture(scope="module")
+def clean():
+    r = rpam.solve(REVISED, phi=35, h=2, n_points=201)
+    return Measured.from_arrays(r.t, theta_T=np.asarray(r.theta_T))
+
+
+# --- fitting: recovery, coverage, width -----------------------------------------------------
+def test_noise_free_recovery_from_a_start_50_percent_off(clean):
+    # the local fit alone from h = 3 (50 % high), and with the grid of starts from h = 1
+    # (50 % low, on the slipping side of the lock threshold h ~ 1.49, a local minimum there)
+    f = fit(clean, REVISED, start={"h": 3.0}, multistart=False, phi=35)
+    assert abs(f.estimates["h"] - 2.0) < 1e-6 and f.converged
+    assert f.rms < 1e-6
+    f = fit(clean, REVISED, start={"h": 1.0}, phi=35)
+    assert abs(f.estimates["h"] - 2.0) < 1e-6 and f.converged
+    r = rpam.solve("double-shearing", phi=20, n_points=201)
+    m = Measured.from_arrays(r.t, theta_T=np.asarray(r.theta_T))
+    for start in (30.0, 10.0):
+        f = fit(m, "double-shearing", ["phi"], start={"phi": start}, multistart=False)
+        assert abs(f.estimates["phi"] - 20.0) < 1e-6
+
+
+def test_two_free_parameters_and_theta0(clean):
+    r = rpam.solve(REVISED, phi=35, h=2, theta0=30, n_points=201)
+    m = Measured.from_arrays(r.t, theta_T=np.asarray(r.theta_T), sigma=0.5)
+    f = fit(m, REVISED, ["h", "theta0"], start={"h": 3.0, "theta0": 45.0}, multistart=False, phi=35)
+    assert f.estimates["h"] == pytest.approx(2.0, abs=1e-6)
+    assert f.estimates["theta0"] == pytest.approx(30.0, abs=1e-6)
+    assert all(iv.closed for iv in f.intervals.values())
+    # the robust start finds theta0 from the data's first point
+    f2 = fit(m, REVISED, ["h", "theta0"], phi=35)
+    assert f2.estimates["theta0"] == pytest.approx(30.0, abs=1e-6)
+
+
+def test_coverage_of_the_95_percent_profile_interval():
+    # 100 seeded data sets, sigma = 1 deg given per point, true h = 2 (phi = 35 deg, 101
+    # points over 20 s). Measured: 92 of 100 intervals hold h = 2 (sigma estimated
+    # instead: 91 of 100).
+    r = rpam.solve(REVISED, phi=35, h=2, n_points=101)
+    th = np.asarray(r.theta_T)
+    inside = 0
+    for seed in range(100):
+        y = th + np.random.default_rng(seed).normal(0.0, 1.0, th.size)
+        f = fit(Measured.from_arrays(r.t, theta_T=y, sigma=1.0), REVISED, phi=35)
+        assert f.converged, f.message
+        iv = f.intervals["h"]
+        assert iv.closed and iv.low < f.estimates["h"] < iv.high
+        inside += iv.low <= 2.0 <= iv.high
+    assert 88 <= inside <= 99
+
+
+def test_interval_width_shrinks_like_one_over_sqrt_n():
+    def width(n, seed=None):
+        r = rpam.solve(REVISED, phi=35, h=2, n_points=n)
+        y = np.asarray(r.theta_T)
+        if seed is not None:
+            y = y + np.random.default_rng(seed).normal(0.0, 1.0, n)
+        f = fit(Measured.from_arrays(r.t, theta_T=y, sigma=1.0), REVISED, phi=35)
+        return f.intervals["h"].width, f.stderr["h"]
+
+    # noise-free data with sigma given: the expected width, 4 x the points -> half the width
+    (w1, s1), (w4, s4) = width(101), width(401)
+    assert w1 / w4 == pytest.approx(2.0, rel=0.02)
+    assert s1 / s4 == pytest.approx(2.0, rel=0.02)
+    assert w1 == pytest.approx(2 * 1.96 * s1, rel=0.02)  # nearly linear here: profile = Wald
+    # and on seeded noisy data, on average over 10 seeds
+    r = np.mean([width(101, s)[0] for s in range(10)]) / np.mean([width(401, s)[0] for s in range(10)])
+    assert r == pytest.approx(2.0, rel=0.1)
+
+
+def test_sigma_estimated_gives_the_likelihood_ratio_form():
+    m = noisy(REVISED, 1.0, 5, known=False, phi=35, h=2)
+    f = fit(m, REVISED, phi=35)
+    assert not f.sigma_known and f.chi2 is None
+    assert f.sigma == pytest.approx(1.0, abs=0.2)
+    assert "n ln(S/S_min)" in f.statistic
+    # at each end, n ln(S/S_min) = 3.84
+    x, s = f.profiles["h"]
+    for end in (f.intervals["h"].low, f.intervals["h"].high):
+        k = int(np.argmin(np.abs(x - end)))
+        assert s[k] == pytest.approx(3.8415, abs=1e-3)
+    assert f.k == 2  # h and sigma
+    assert f.aic == pytest.approx(-2 * f.log_likelihood + 4)
+    assert f.bic == pytest.approx(-2 * f.log_likelihood + 2 * math.log(f.n))
+
+
+# --- the modulo-180 residual ------------------------------------------------------------------
+def test_data_crossing_plus_minus_90_fits_as_well_as_data_that_does_not():
+    # locked (h = 2): theta_T turns from 45 to -300 deg; the same data wrapped to (-90, 90]
+    # gives the same fit to round-off
+    r = rpam.solve(REVISED, phi=35, h=2, n_points=201)
+    y = np.asarray(r.theta_T) + np.random.default_rng(3).normal(0, 1, 201)
+    cont = fit(Measured.from_arrays(r.t, theta_T=y, sigma=1.0), REVISED, phi=35)
+    wrapped = fit(Measured.from_arrays(r.t, theta_T=_wrap(y), sigma=1.0), REVISED, phi=35)
+    assert np.abs(y).max() > 200 and np.abs(_wrap(y)).max() <= 90
+    assert wrapped.estimates["h"] == pytest.approx(cont.estimates["h"], abs=1e-9)
+    assert wrapped.rms == pytest.approx(cont.rms, abs=1e-9)
+    assert np.allclose(wrapped.residuals, cont.residuals, atol=1e-9)
+    # slipping (h = 1): i = theta_D - theta_T turns through whole half-turns; its wrapped
+    # series fits to the noise level, as the locked one does
+    r = rpam.solve(REVISED, phi=35, h=1, n_points=201)
+    i = np.asarray(r.i) + np.random.default_rng(3).normal(0, 1, 201)
+    assert np.ptp(np.asarray(r.i)) > 180
+    slip = fit(Measured.from_arrays(r.t, i=_wrap(i), sigma=1.0), REVISED, phi=35)
+    assert slip.data.kind == "i"
+    assert slip.intervals["h"].low <= 1.0 <= slip.intervals["h"].high
+    assert slip.rms == pytest.approx(cont.rms, rel=0.05)
+    assert np.all(slip.residuals > -90) and np.all(slip.residuals <= 90)
+
+
+def test_wrap_is_minus_90_exclusive_90_inclusive():
+    assert _wrap(np.array([90.0, -90.0, 270.0, 180.0, -179.0]))[[0, 1, 2, 3]].tolist() == [90.0, 90.0, 90.0, 0.0]
+    assert _wrap(np.array([-179.0]))[0] == pytest.approx(1.0)
+
+
+# --- identifiability ---------------------------------------------------------------------------
+def test_deep_lock_with_large_noise_gives_an_open_interval():
+    # h = 50 at phi = 35: deep in the locked range, i barely depends on h; sigma = 10 deg
+    f = fit(noisy(REVISED, 10.0, 0, n=51, phi=35, h=50), REVISED, phi=35)
+    iv = f.intervals["h"]
+    assert iv.high == math.inf and iv.high_label == "open" and not iv.closed
+    assert "upper open" in iv.label and "inf)" in iv.text()
+    assert f.interval_text("h").endswith("(upper open)")
+    assert iv.low < 50
+
+
+def test_parameters_that_enter_through_one_coefficient_are_flagged(clean):
+    f = fit(clean, REVISED, ["h", "phi"], theta0=45)
+    assert "not separately identifiable" in f.message
+    assert math.isinf(f.stderr["h"]) and math.isinf(f.stderr["phi"])
+    assert f.intervals["phi"].high_label == "clipped"  # phi up to its bound 90 fits as well
+    assert f.rms < 1e-6
+
+
+def test_estimate_at_a_bound_is_clipped_and_said():
+    m = noisy(REVISED, 1.0, 2, phi=35, h=2)
+    f = fit(m, "cosserat", ["phi"])
+    assert f.estimates["phi"] == 0.0
+    assert f.intervals["phi"].low_label == "clipped" and "at its bound" in f.message
+
+
+# --- comparing models ------------------------------------------------------------------------
+def test_each_model_is_ranked_first_on_its_own_data():
+    # sigma = 5 deg (estimated), 101 points: double-shearing phi = 20 deg (locked) and
+    # revised h = 2 (phi = 35 deg). Measured: 100 of 100 seeds each.
+    for model, kw in (("double-shearing", {"phi": 20}), (REVISED, {"phi": 35, "h": 2})):
+        r = rpam.solve(model, n_points=101, **kw)
+        assert rpam.classify(r).state == "locked"
+        th = np.asarray(r.theta_T)
+        first = 0
+        for seed in range(100):
+            y = th + np.random.default_rng(seed).normal(0.0, 5.0, th.size)
+            c = compare(Measured.from_arrays(r.t, theta_T=y), phi=kw["phi"])
+            first += c.best.model == model
+        assert first == 100, model
+        assert first >= 95
+
+
+def test_comparison_table_and_the_coaxial_baseline():
+    c = compare(noisy(REVISED, 2.0, 1, phi=35, h=2), phi=35)
+    assert set(c.models) == {"coaxial", "double-shearing", REVISED, "cosserat"}
+    assert c.best.model == REVISED and c.beats_baseline(REVISED) is True
+    assert c.beats_baseline("coaxial") is None
+    assert sum(c.weights) == pytest.approx(1.0) and c.delta_aic[0] == 0.0
+    assert list(c.delta_aic) == sorted(c.delta_aic)
+    rows = c.rows()
+    assert [r["rank"] for r in rows] == [1, 2, 3, 4]
+    text = c.summary()
+    assert text.splitlines()[0].split()[:2] == ["rank", "model"]
+    assert "baseline" in text and "beats it" in text
+    # the baseline is added when not asked for, and a mapping chooses what each model fits
+    c2 = compare(c.best.data, models=[REVISED], free={REVISED: ("h", "theta0")}, phi=35)
+    assert c2.models[0] == REVISED and "coaxial" in c2.models
+    assert c2[REVISED].free == ("h", "theta0")
+    assert json.loads(c2.to_json())["ranking"][0]["model"] == REVISED
+    assert c2.to_csv().splitlines()[1].startswith("rank,model")
+
+
+# --- the result object --------------------------------------------------------------------
+def test_fit_result_carries_what_a_view_shows(tmp_path):
+    m = noisy(REVISED, 1.0, 7, phi=35, h=2)
+    f = fit(m, REVISED, phi=35)
+    assert isinstance(f, rpam.FitResult) and isinstance(f.intervals["h"], rpam.Interval)
+    assert isinstance(f.result, rpam.Result) and f.result.params["h"] == f.estimates["h"]
+    assert np.array_equal(f.result.t, m.t)  # a solve's grid: the best fit at the data's times
+    assert np.allclose(np.asarray(f.result.theta_T), f.fitted, atol=1e-9)
+    assert f.n == 101 and f.k == 1 and f.sigma_known
+    assert f.rms == pytest.approx(np.sqrt(np.mean(f.residuals ** 2)))
+    assert f.solve_kwargs()["h"] == f.estimates["h"] and f.solve_kwargs()["flow"] == "rpam"
+    with pytest.raises(AttributeError):
+        f.model = "coaxial"
+    with pytest.raises(TypeError):
+        f.estimates["h"] = 1.0
+    with pytest.raises(ValueError):
+        f.residuals[0] = 0.0
+    lines = str(f).splitlines()
+    assert re.fullmatch(r"h = \d\.\d+", lines[0]) and re.fullmatch(r"interval = \[\d\.\d+, \d\.\d+\]", lines[1])
+    d = json.loads(f.to_json())
+    assert d["estimates"]["h"] == f.estimates["h"] and d["intervals"]["h"]["label"] == "closed"
+    # the CSV of data and fit reads back as measured data and fits again to the same h
+    text = f.to_csv(tmp_path / "fit.csv")
+    assert (tmp_path / "fit.csv").read_text() == text and os.listdir(tmp_path) == ["fit.csv"]
+    assert "theta_T_fit_deg" in text and "# estimate_h: " in text
+    again = fit(read_measured(text), REVISED)
+    assert again.estimates["h"] == pytest.approx(f.estimates["h"], abs=1e-9)
+
+
+def test_without_intervals_and_coaxial_nothing_to_fit(clean):
+    f = fit(clean, REVISED, intervals=False, phi=35)
+    assert f.intervals["h"].label == "not computed" and f.interval_text("h") == "interval = not computed"
+    c = fit(clean, "coaxial", ())
+    assert c.free == () and c.estimates == {} and "nothing to fit" in c.message
+
+
+def test_fit_refuses_bad_arguments_with_one_line(clean):
+    cases = [
+        (lambda: fit(clean, "free-rotating", ["phi"]), "model"),
+        (lambda: fit(clean, "double-shearing", ["h"]), "free"),
+        (lambda: fit(clean, REVISED, ["h", "h"]), "free"),
+        (lambda: fit(clean, REVISED, ["h"], h=2), "h"),
+        (lambda: fit(clean, REVISED, ["phi"]), "h"),  # h fixed but given nowhere
+        (lambda: fit(clean, REVISED, level=1.5), "level"),
+        (lambda: fit(clean, REVISED, start={"phi": 3}), "start"),
+        (lambda: fit(clean, REVISED, start={"h": -1}), "h"),
+        (lambda: fit(clean, REVISED, phi=120), "phi"),
+        (lambda: fit(clean, REVISED, bogus=1), "bogus"),
+        (lambda: fit(clean, REVISED, flow="simple-shear"), "gamma_dot"),
+    ]
+    for call, name in cases:
+        with pytest.raises(ParameterError) as e:
+            call()
+        assert e.value.name == name and "\n" not in str(e.value)
+
+
+# --- reading measured data ---------------------------------------------------------------------
+def test_rpam_solve_output_with_noise_fits_back(tmp_path):
+    r = rpam.solve(REVISED, phi=35, h=2, A=0.1, n_points=201)
+    y = np.asarray(r.theta_T) + np.random.default_rng(11).normal(0, 1, 201)
+    text = r.to_csv()
+    head, body = text.split("t_s,", 1)
+    rows = body.splitlines()
+    cols = ("t_s," + rows[0]).split(",")
+    j = cols.index("theta_T_deg")
+    out = [rows[0]]
+    for k, row in enumerate(rows[1:]):
+        f = row.split(",")
+        f[j] = repr(float(y[k]))
+        out.append(",".join(f))
+    noisy_text = head + "t_s," + "\n".join(out) + "\n"
+    m = read_measured(noisy_text)
+    assert m.loading["flow"] == "rpam" and m.loading["A"] == 0.1 and m.settings["phi"] == 35.0
+    assert m.n == 201 and m.kind == "theta_T" and m.sigma is None
+    f = fit(m, REVISED)  # phi and theta0 from the metadata
+    assert f.fixed["phi"] == 35.0 and f.intervals["h"].low <= 2.0 <= f.intervals["h"].high
+    # keywords override the metadata: the wrong A no longer fits
+    bad = fit(read_measured(noisy_text, A=0.2), REVISED)
+    assert bad.rms > 3 * f.rms
+    # bytes (an upload) and a file read the same
+    p = tmp_path / "run.csv"
+    p.write_text(noisy_text)
+    assert np.array_equal(read_measured(p).values, m.values)
+    assert np.array_equal(read_measured(noisy_text.encode(), name="up.csv").values, m.values)
+    assert read_measured(noisy_text.encode(), name="up.csv").source == "up.csv"
+    assert read_measured(noisy_text, column="i").kind == "i"
+
+
+def test_other_flows_from_metadata_and_sigma_column():
+    r = rpam.solve("double-shearing", phi=30, flow="simple-shear", gamma_dot=0.5, n_points=51, t_end=5)
+    lines = ["# flow: simple-shear", "# gamma_dot_per_s: 0.5", "t_s,theta_T_deg,sigma_deg"]
+    lines += [f"{float(t)!r},{float(th)!r},0.5" for t, th in zip(r.t, np.asarray(r.theta_T))]
+    m = read_measured("\n".join(lines) + "\n")
+    assert m.loading["flow"] == "simple-shear" and m.loading["gamma_dot"] == 0.5
+    assert np.all(m.sigma == 0.5)
+    f = fit(m, "double-shearing", ["phi"])
+    assert f.estimates["phi"] == pytest.approx(30.0, abs=1e-6) and f.sigma_known
+
+
+def test_data_may_start_after_zero_and_be_unevenly_spaced():
+    r = rpam.solve(REVISED, phi=35, h=2, n_points=2001)
+    idx = np.unique(np.r_[np.arange(50, 2001, 37), 2000])
+    m = Measured.from_arrays(r.t[idx], theta_T=np.asarray(r.theta_T)[idx])
+    f = fit(m, REVISED, start={"h": 3.0}, phi=35)
+    assert f.estimates["h"] == pytest.approx(2.0, abs=1e-6)
+    assert f.result.t.size == 2001  # not a solve's grid: the best fit on the default grid
+
+
+@pytest.mark.parametrize("text,detail", [
+    ("", "it is empty"),
+    ("# only a comment\n\n", "no header line"),
+    ("t_s,x\n0,1\n", "a column theta_T_deg or i_deg"),
+    ("time,theta_T_deg\n0,1\n", "a column t_s"),
+    ("t_s,theta_T_deg\n0,45\n1,hello\n", "row 2 (line 3): theta_T_deg = 'hello' is not a number"),
+    ("t_s,theta_T_deg\n0,45\n1,nan\n", "row 2 (line 3): theta_T_deg = nan"),
+    ("t_s,theta_T_deg\n0,45\n1,inf\n", "finite numbers"),
+    ("t_s,theta_T_deg\n0,45\n2,40\n1,30\n", "row 3 (line 4): t_s = 1.0 after 2.0"),
+    ("t_s,theta_T_deg\n0,45\n0,40\n", "strictly increasing"),
+    ("t_s,theta_T_deg\n-1,45\n0,40\n", "row 1 (line 2): t_s = -1.0"),
+    ("t_s,theta_T_deg\n0,45\n", "at least 2 rows"),
+    ("t_s,theta_T_deg\n0,45\n1,40,3\n", "row 2 (line 3) has 3"),
+    ("t_s,theta_T_deg\n0,45\n1,\n", "row 2 (line 3): theta_T_deg is empty"),
+    ("t_s,theta_T_deg,sigma_deg\n0,45,1\n1,40,-1\n", "row 2 (line 3): sigma_deg = -1.0"),
+    ("t_s,theta_T_deg,t_s\n0,45,0\n", "'t_s' appears twice"),
+    ("t_s,theta_T_deg\n0,45\n1,1e300\n", "|theta_T_deg| <= 1e+06"),
+    ("# A_per_s: fast\nt_s,theta_T_deg\n0,45\n1,40\n", "metadata line A_per_s"),
+    ("This is not a CSV at all, just some prose.\nAnd a second line.\n", "a column t_s"),
+])
+def test_bad_files_give_one_clear_line(text, detail):
+    with pytest.raises(ParameterError) as e:
+        read_measured(text)
+    msg = str(e.value)
+    assert "\n" not in msg and msg.startswith("data = '<text>' is not allowed: ") and detail in msg, msg
+
+
+def test_binary_huge_and_missing_files(tmp_path):
+    for data, detail in ((b"t_s,theta_T_deg\n0,1\x00\n", "line 2 holds a NUL byte"),
+                         (b"\xff\xfe\x00garbage", "NUL byte"),
+                         (b"t_s,theta_T_deg\n0,\xe9\n", "not UTF-8")):
+        with pytest.raises(ParameterError, match=re.escape(detail)):
+            read_measured(data, name="up.bin")
+    # a million rows of garbage: refused at the first row (the header has no t_s) ...
+    garbage = "garbage,more\n" * 1_000_000
+    with pytest.raises(ParameterError, match="a column t_s"):
+        read_measured(garbage)
+    # ... or, numbers past the row cap, at the first row beyond it, and bytes past the size cap
+    rows = "t_s,theta_T_deg\n" + "".join(f"{k},0\n" for k in range(MAX_MEASURED_ROWS + 1))
+    with pytest.raises(ParameterError, match=f"at most {MAX_MEASURED_ROWS} rows.*row {MAX_MEASURED_ROWS + 1}"):
+        read_measured(rows)
+    big = tmp_path / "big.csv"
+    with open(big, "wb") as fh:
+        fh.truncate(MAX_MEASURED_BYTES + 1)
+    with pytest.raises(ParameterError, match="at most 20 MB"):
+        read_measured(big)
+    with pytest.raises(ParameterError, match="no such file"):
+        read_measured(tmp_path / "none.csv")
+    with pytest.raises(ParameterError, match="not a directory"):
+        read_measured(tmp_path)
+    with pytest.raises(ParameterError, match="column"):
+        read_measured("t_s,theta_T_deg\n0,1\n1,2\n", column="phi")
+    with pytest.raises(ParameterError) as e:
+        Measured.from_arrays([0, 1, 1], theta_T=[1, 2, 3])
+    assert "index 2: t_s = 1.0 after 1.0" in str(e.value)
+
+
+# --- the command line --------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def run_csv(tmp_path_factory):
+    """An `rpam solve` output (phi = 35, h = 2, 201 points) with sigma = 1 deg noise added."""
+    p = tmp_path_factory.mktemp("fit") / "run.csv"
+    r = rpam.solve(REVISED, phi=35, h=2, n_points=201)
+    y = np.asarray(r.theta_T) + np.random.default_rng(0).normal(0, 1, 201)
+    text = r.to_csv()
+    head, body = text.split("\nt_s,", 1)
+    rows = body.splitlines()
+    names = ("t_s," + rows[0]).split(",")
+    j = names.index("theta_T_deg")
+    out = []
+    for k, row in enumerate(rows[1:]):
+        f = row.split(",")
+        f[j] = repr(float(y[k]))
+        out.append(",".join(f))
+    p.write_text(head + "\nt_s," + rows[0] + "\n" + "\n".join(out) + "\n")
+    return p
+
+
+def test_cli_prints_estimate_and_interval_first(run_csv, capsys):
+    assert main(["fit", str(run_csv), "--model", REVISED, "--free", "h"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    m1 = re.fullmatch(r"h = (\d+\.\d+)", lines[0])
+    m2 = re.fullmatch(r"interval = \[(\d+\.\d+), (\d+\.\d+)\]", lines[1])
+    assert m1 and m2, lines[:2]
+    lo, hi = float(m2.group(1)), float(m2.group(2))
+    assert lo < float(m1.group(1)) < hi and lo <= 2.0 <= hi
+    assert any(ln.startswith("rms = ") for ln in lines) and any(ln.startswith("aic = ") for ln in lines)
+    assert any(ln.startswith("converged = yes") for ln in lines)
+
+
+def test_cli_two_free_json_output_and_png(run_csv, tmp_path, capsys):
+    out, png = tmp_path / "fit.csv", tmp_path / "fit.png"
+    args = ["fit", str(run_csv), "--model", REVISED, "--free", "h", "--free", "theta0", "--json", "-o", str(out)]
+    assert main(args) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["free"] == ["h", "theta0"] and d["intervals"]["theta0"]["label"] == "closed"
+    assert read_measured(out).n == 201 and "# estimate_theta0: " in out.read_text()
+    assert sorted(os.listdir(tmp_path)) == ["fit.csv"]
+    pytest.importorskip("matplotlib")
+    assert main(["fit", str(run_csv), "--model", REVISED, "--start", "h=3", "--png", str(png)]) == 0
+    capsys.readouterr()
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert sorted(os.listdir(tmp_path)) == ["fit.csv", "fit.png"]
+
+
+def test_cli_compare_prints_the_ranking(run_csv, tmp_path, capsys):
+    assert main(["fit", str(run_csv), "--compare", "-o", str(tmp_path / "rank.csv")]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].split()[:2] == ["rank", "model"] and lines[1].split()[:2] == ["1", REVISED]
+    assert "beats it" in lines[1] and any("baseline" in ln for ln in lines[2:5])
+    assert (tmp_path / "rank.csv").read_text().splitlines()[2].split(",")[1] == REVISED
+    assert main(["fit", str(run_csv), "--compare", "--models", "double-shearing", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert {r["model"] for r in d["ranking"]} == {"coaxial", "double-shearing"}
+
+
+@pytest.mark.parametrize("args,name", [
+    (["{missing}", "--model", REVISED], "no such file"),
+    (["{run}"], "model = None"),
+    (["{run}", "--model", "double-shearing", "--free", "h"], "free = 'h'"),
+    (["{run}", "--model", REVISED, "--start", "h"], "start = 'h'"),
+    (["{run}", "--model", REVISED, "--phi", "95"], "phi = 95.0"),
+    (["{run}", "--model", REVISED, "--flow", "pure-shear"], "rate = None"),
+    (["{run}", "--model", REVISED, "--models", "cosserat"], "only with --compare"),
+    (["{run}", "--model", "spencer"], "invalid choice"),
+    (["{text}", "--model", REVISED], "theta_T_deg = 'x' is not a number"),
+])
+def test_cli_bad_input_exits_2_with_one_line(args, name, run_csv, tmp_path, capsys):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t_s,theta_T_deg\n0,45\n1,x\n")
+    sub = {"{missing}": str(tmp_path / "none.csv"), "{run}": str(run_csv), "{text}": str(bad)}
+    try:
+        code = main(["fit", *[sub.get(a, a) for a in args]])
+    except SystemExit as exc:  # argparse's own errors
+        code = exc.code
+    captured = capsys.readouterr()
+    err = captured.err.strip().splitlines()
+    assert code == 2 and captured.out == ""
+    assert len(err) == 1 and err[0].startswith("rpam: error:") and name in err[0], err
+
+
+def test_acceptance_solve_noise_fit_from_a_fresh_shell(tmp_path):
+    def rpam_cli(*args):
+        return subprocess.run([sys.executable, "-m", "rpam", *args], capture_output=True, text=True, cwd=tmp_path)
+
+    p = rpam_cli("solve", REVISED, "--phi", "35", "--h", "2", "-o", "run.csv")
+    assert p.returncode == 0, p.stderr
+    # the line of Python that adds noise (docs/fitting.md)
+    code = ("import numpy as np; L = open('run.csv').read().splitlines(); k = next(j for j, l in "
+            "enumerate(L) if l.startswith('t_s')); c = L[k].split(',').index('theta_T_deg'); "
+            "g = np.random.default_rng(1); out = L[:k+1] + [','.join(f[:c] + [repr(float(f[c]) + "
+            "g.normal(0, 1))] + f[c+1:]) for f in (l.split(',') for l in L[k+1:])]; "
+            "open('noisy.csv', 'w').write('\\n'.join(out) + '\\n')")
+    assert subprocess.run([sys.executable, "-c", code], cwd=tmp_path).returncode == 0
+    p = rpam_cli("fit", "noisy.csv", "--model", REVISED, "--free", "h")
+    assert p.returncode == 0, p.stderr
+    lines = p.stdout.splitlines()
+    lo, hi = map(float, re.fullmatch(r"interval = \[(.*), (.*)\]", lines[1]).groups())
+    assert lo <= 2.0 <= hi and hi - lo < 0.02
