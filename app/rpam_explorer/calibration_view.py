@@ -5,7 +5,11 @@ and ω; "Use this h" moves the explorer there. Built when its tab is first shown
 
 from __future__ import annotations
 
+import numpy as np
 import panel as pn
+from bokeh.models import ColumnDataSource, Label
+from bokeh.palettes import Viridis256, linear_palette
+from bokeh.plotting import figure
 
 import rpam
 
@@ -28,11 +32,55 @@ def calibration_text(c):
     )
 
 
+def fig6_data(curves):
+    """The lines of Fig 6 (rpam.fig6_curves): one per averaged i, in a multi_line source."""
+    colours = linear_palette(Viridis256[:220], max(len(curves.i_target), 2))
+    xs, ys, colour, label = [], [], [], []
+    for k, i in enumerate(curves.i_target):
+        xs.append(np.asarray(curves.phi))
+        ys.append(np.asarray(curves.h[k]))
+        colour.append(colours[k])
+        label.append(f"⟨i⟩ = {i:g}°")
+    return {"xs": xs, "ys": ys, "color": colour, "label": label}
+
+
+class Fig6Chart:
+    """Fig 6 of the paper: h against φ for the averaged i values of the Fig 6 preset
+    (θ_T⁰ = 45°, A = 0.04π 1/s, ω = 0.1π rad/s, 120°–720° of rotation), with the session's
+    (φ, h) marked; the mark follows the sliders (only its two numbers are sent)."""
+
+    def __init__(self, state):
+        curves = rpam.fig6_curves()  # once per process (rpam keeps it: immutable)
+        self.curves = curves
+        s = curves.settings
+        self.fig = figure(title="Fig 6: h for an averaged i (revised double-shearing, rpam.fig6_curves)",
+                          x_axis_label="φ, angle of internal friction [°]", y_axis_label="h [-]",
+                          height=380, width=620, tools="pan,wheel_zoom,box_zoom,reset,save",
+                          toolbar_location="above", name="fig-fig6")
+        self.src = ColumnDataSource(fig6_data(curves), name="fig6-curves")
+        self.fig.multi_line("xs", "ys", color="color", legend_field="label", line_width=2, source=self.src)
+        self.now = ColumnDataSource({"x": [float(state.phi)], "y": [float(state.h)]}, name="fig6-now")
+        self.fig.scatter("x", "y", source=self.now, size=12, marker="x", line_width=3, color="#d62728",
+                         legend_label="this session's (φ, h)")
+        self.fig.legend.location = "top_left"
+        self.fig.add_layout(Label(x=8, y=8, x_units="screen", y_units="screen", text_font_size="9pt",
+                                  text=f"θ_T⁰ = {s['theta0']:g}°, window {s['window'][0]:g}°–{s['window'][1]:g}°, "
+                                       f"tolerance ±{curves.tol:g}° (the paper's settings)"))
+        state.param.watch(self._on_slider, ["phi", "h"])
+        self.state = state
+
+    def _on_slider(self, *events):
+        x, y = float(self.state.phi), float(self.state.h)
+        if list(self.now.data["x"]) != [x] or list(self.now.data["y"]) != [y]:
+            self.now.data = {"x": [x], "y": [y]}
+
+
 class CalibrationView:
     """The calibration tab of one session."""
 
     def __init__(self, state):
         self.state = state
+        self.chart = Fig6Chart(state)
         W = pn.widgets
         sl = dict(width=300)
         self.widgets = {
@@ -85,5 +133,7 @@ class CalibrationView:
         self.calibration = None
 
     def panel(self):
-        return pn.Column(pn.pane.Markdown(INTRO, margin=(0, 10)), self.widgets["i_target"],
-                         self.widgets["cal_tol"], self.button, self.message, self.result, self.use_h)
+        return pn.Row(
+            pn.Column(pn.pane.Markdown(INTRO, margin=(0, 10)), self.widgets["i_target"],
+                      self.widgets["cal_tol"], self.button, self.message, self.result, self.use_h),
+            pn.pane.Bokeh(self.chart.fig))
