@@ -35,7 +35,7 @@ SLIP_THRESHOLD_DEG = 90.0
 
 
 def rotation_of(result):
-    """Total rotation of the strain-rate axes |theta_D - theta_D^0| [deg] at each sample."""
+    """Total rotation of the strain-rate axes ``|theta_D - theta_D^0|`` [deg] at each sample."""
     return np.abs(np.asarray(result.theta_D) - float(result.theta_D[0]))
 
 
@@ -59,7 +59,7 @@ def window_mean_i(result, window=(120.0, 720.0)):
     result : Result
         A solution of a single-curve model (not the free-rotating band).
     window : (float, float)
-        The rotation |theta_D - theta_D^0| [deg] over which i is averaged, low <= high;
+        The rotation ``|theta_D - theta_D^0|`` [deg] over which i is averaged, low <= high;
         the paper's section 4.6 uses 120 to 720 deg.
 
     Returns
@@ -109,7 +109,7 @@ def mean_deviation(
     """The deviation i averaged over a window of rotation, solving as long as the window needs.
 
     The procedure of section 4.6: start at theta_T^0, let the strain-rate axes turn beyond the
-    window's end, average i = theta_D - theta_T over 120 deg <= |theta_D - theta_D^0| <= 720 deg.
+    window's end, average i = theta_D - theta_T over 120 deg <= ``|theta_D - theta_D^0|`` <= 720 deg.
 
     Parameters
     ----------
@@ -126,7 +126,7 @@ def mean_deviation(
     omega : float, optional
         Angular rate of the RPAM field [rad/s], default 0.1 pi; must not be 0.
     window : (float, float)
-        Rotation |theta_D - theta_D^0| [deg] averaged over, default (120, 720).
+        Rotation ``|theta_D - theta_D^0|`` [deg] averaged over, default (120, 720).
     n_points : int, optional
         Samples of each solution; default 10 per 3 deg of rotation (window edges on samples).
     method, dt
@@ -139,7 +139,7 @@ def mean_deviation(
 
     Notes
     -----
-    The duration is t_end = window_high / |omega| (40 s for 720 deg at omega = 0.1 pi).  The
+    The duration is t_end = window_high / ``|omega|`` (40 s for 720 deg at omega = 0.1 pi).  The
     average is a plain mean whatever the response: on a slipping response (see :func:`classify`)
     it grows with the window and is not a property of the material.
 
@@ -160,7 +160,7 @@ def mean_deviation(
 
 def window_batch(model, *, phi, h=None, theta0=45.0, A=None, omega=None, window=(120.0, 720.0),
                  n_points=None, method="adaptive", dt=None):
-    """solve_batch over just the duration a window of rotation needs (t_end = high / |omega|)."""
+    """solve_batch over just the duration a window of rotation needs (t_end = high / ``|omega|``)."""
     from ._solve import DEFAULTS, solve_batch
     from ._validate import in_range
 
@@ -198,13 +198,13 @@ class Response:
         whole number of forcing periods apart (0 for a converged locked response; about
         -360 deg per turn when theta_T stays put while theta_D turns).
     max_period_change : float
-        Largest |i(t) - i(t - one forcing period)| [deg] after the transient: the criterion.
+        Largest ``|i(t) - i(t - one forcing period)|`` [deg] after the transient: the criterion.
     last_period_change : float
-        |i(end) - i(end - one forcing period)| [deg]: near 0 once a locked response has
+        ``|i(end) - i(end - one forcing period)|`` [deg]: near 0 once a locked response has
         settled on its periodic path; still several degrees when it converges slowly (close
         to the lock threshold).
     slips : int
-        Whole slips (180 deg of i each) over the measured periods, round(|drift| / 180).
+        Whole slips (180 deg of i each) over the measured periods, round(``|drift|`` / 180).
     transient_deg : float
         Rotation [deg] discarded at the start.
     rotation_deg : (float, float)
@@ -238,7 +238,7 @@ def classify(result, *, transient_deg=120.0, threshold_deg=SLIP_THRESHOLD_DEG):
         A single-curve solution under the RPAM flow (not the band), covering at least one
         forcing period (180 deg of rotation) beyond the transient.
     transient_deg : float
-        Rotation |theta_D - theta_D^0| [deg] discarded as the transient (default 120, as the
+        Rotation ``|theta_D - theta_D^0|`` [deg] discarded as the transient (default 120, as the
         paper's section 4.6 discards the first 120 deg).
     threshold_deg : float
         A change of i over one forcing period at least this large [deg] is a slip
@@ -255,7 +255,7 @@ def classify(result, *, transient_deg=120.0, threshold_deg=SLIP_THRESHOLD_DEG):
     A slipping one advances by whole slips: each changes i by 180 deg (the stress axis turns
     half a turn less than the strain-rate axes; axes are 180-degree periodic).  The criterion
 
-        slipping  <=>  max over t after the transient + P of |i(t) - i(t - P)| >= threshold_deg
+        slipping  <=>  max over t after the transient + P of ``|i(t) - i(t - P)|`` >= threshold_deg
 
     is therefore far from both cases (0 against 180 deg).  It is a finite-time test: close to
     the lock threshold a slipping response waits ever longer between slips, and a slip later

@@ -209,7 +209,7 @@ def characteristics(theta_T, phi):
     theta_T - (45 + phi/2) and theta_T + (45 + phi/2) (§2, before eq 21).
 
     With compression positive they make -/+(45 - phi/2) with sigma_1 (at theta_T + 90) and
-    are the faces on which the Coulomb condition |tau| = sigma tan phi holds."""
+    are the faces on which the Coulomb condition ``|tau|`` = sigma tan phi holds."""
     half = 45.0 + 0.5 * in_range("phi", phi)
     th = np.asarray(theta_T, dtype=float)
     return th - half, th + half

@@ -8,7 +8,7 @@ with u = 2 (theta_T + omega t) and tau = 2 omega t,
 
     b = A / omega,   a = b h / sin(phi) (revised),   a = -b / sin(phi) (double-shearing),
 
-so i as a function of the rotation |theta_D - theta_D^0| = omega t = tau/2 depends on
+so i as a function of the rotation ``|theta_D - theta_D^0|`` = omega t = tau/2 depends on
 (a, b, theta_T^0) only. See docs/theory.md. Angles are degrees at this boundary.
 """
 
@@ -41,7 +41,7 @@ __all__ = [
     "where",
 ]
 
-#: The rotation window of section 4.6 (Fig 6) [deg of |theta_D - theta_D^0|].
+#: The rotation window of section 4.6 (Fig 6) [deg of ``|theta_D - theta_D^0|``].
 LOCK_WINDOW = (120.0, 720.0)
 
 #: Bounds of the reduced numbers (they bound the work of one cell).
@@ -261,7 +261,7 @@ def rotation_number(a, b, *, method="monodromy", theta0=45.0, periods=400):
     Parameters
     ----------
     a : float
-        Reduced coupling [-], |a| <= 1e4.
+        Reduced coupling [-], ``|a|`` <= 1e4.
     b : float
         Reduced forcing b = A / omega [-], 0 <= b <= 50.
     method : {"monodromy", "birkhoff"}
@@ -289,7 +289,7 @@ def rotation_number(a, b, *, method="monodromy", theta0=45.0, periods=400):
     rho = 0: locked, theta_T follows theta_D and i stays bounded (the paper's "stable
     delayed"). rho > 0: slipping; theta_T turns on average at (1 - rho) times the rate
     of theta_D, and i drifts at -rho omega [rad/s]. rho = 1: the stress axes do not turn
-    on average. For b = 0 and |a| < 1 (Adler's equation), rho = sqrt(1 - a^2); the sign
+    on average. For b = 0 and ``|a|`` < 1 (Adler's equation), rho = sqrt(1 - a^2); the sign
     is that of du/dtau at a = b = 0 (u increases), so rho >= 0 everywhere.
 
     Examples
@@ -320,7 +320,7 @@ def _a_c(b):
 
 
 def lock_boundary(b):
-    """The lock boundary a_c(b): the smallest |a| at which the phase locks (rho = 0).
+    """The lock boundary a_c(b): the smallest ``|a|`` at which the phase locks (rho = 0).
 
     Parameters
     ----------
@@ -331,7 +331,7 @@ def lock_boundary(b):
     -------
     float or ndarray
         a_c [-], to 1e-9 (bisection on the lock test to 1e-10). a_c(0) = 1; a_c <= 1 + b,
-        since for |a| > 1 + b the phase is trapped. rho is even in a, so the double-shearing
+        since for ``|a|`` > 1 + b the phase is trapped. rho is even in a, so the double-shearing
         model (a < 0) locks for a <= -a_c.
 
     Notes
@@ -356,13 +356,13 @@ def mean_i_ab(a, b, *, theta0=45.0, window=LOCK_WINDOW):
     Parameters
     ----------
     a : float or array_like
-        Reduced coupling [-], |a| <= 1e4.
+        Reduced coupling [-], ``|a|`` <= 1e4.
     b : float or array_like
         b = A / omega [-], 0 <= b <= 50 (broadcast with ``a``).
     theta0 : float
         theta_T^0 [deg], default 45 (section 4.6).
     window : (float, float)
-        Rotation |theta_D - theta_D^0| [deg] over which i is averaged; default 120 to 720
+        Rotation ``|theta_D - theta_D^0|`` [deg] over which i is averaged; default 120 to 720
         (section 4.6, Fig 6), i.e. tau from 4 pi / 3 to 8 pi.
 
     Returns
@@ -673,7 +673,7 @@ class LockPoint:
     rho, rho_err : float
         Rotation number and its error estimate [-].
     a_c : float
-        Lock boundary a_c(b) [-]; locked when |a| >= a_c.
+        Lock boundary a_c(b) [-]; locked when ``|a|`` >= a_c.
     locked : bool
         rho == 0.
     mean_i : float

@@ -66,7 +66,7 @@ def _cosserat_deviation_rad(D11, D22, D12, W12, phi_rad, chi_rad=0.0):
 
     With D_alpha = R cos 2 theta_D, D_beta = R sin 2 theta_D the right side of
     (34b) is R sin 2(theta_T - theta_D), so sin(-2 i) = 4 W12 sin(phi) / R.
-    The branch |i| <= 45 deg is the one of the paper's explicit solution (36).
+    The branch ``|i|`` <= 45 deg is the one of the paper's explicit solution (36).
     """
     R = np.hypot(D11 - D22, 2.0 * D12)
     sin_eff = np.sin(phi_rad - chi_rad) / np.cos(chi_rad)  # sin phi when chi = 0, bit for bit
@@ -125,7 +125,7 @@ def volumetric_rate(theta_T, D11, D22, D12, phi, chi):
 
     With D_alpha = R cos 2 theta_D, D_beta = R sin 2 theta_D the bracket is R cos 2i: the
     material dilates (D_v > 0) while its stress axes stay within 45 deg of the strain-rate
-    axes (|i| < 45 deg), as Mehrabadi & Cowin's dilatancy means, and contracts beyond.
+    axes (``|i|`` < 45 deg), as Mehrabadi & Cowin's dilatancy means, and contracts beyond.
 
     Examples
     --------
@@ -269,7 +269,7 @@ def cosserat(D11, D22, D12, W12, phi, theta_D):
     -------
     theta_T : numpy.ma.MaskedArray
         Angle of the major principal stress axis [deg]; masked where (34b) has
-        no real solution, |4 W12 sin phi / |D_alpha + i D_beta|| > 1.
+        no real solution, ``|4 W12 sin phi / |D_alpha + i D_beta|| > 1``.
 
     Notes
     -----
@@ -313,6 +313,7 @@ class ModelSpec:
         return self.kind == "rate"
 
 
+#: Model name -> :class:`ModelSpec` (the rotation-rate choices of eq 16), in the paper's order.
 MODELS: dict[str, ModelSpec] = {
     spec.name: spec
     for spec in (

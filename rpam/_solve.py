@@ -81,7 +81,7 @@ def solve(
         such grid of at most 2001 samples.
     method : {"adaptive", "euler"}
         ``adaptive``: compiled Dormand-Prince 5(4), local error below
-        1e-12 (1 + |theta|) rad per step, stepping onto every sample.
+        1e-12 (1 + ``|theta|``) rad per step, stepping onto every sample.
         ``euler``: the paper's integrator, eq (32), with step ``dt``.
     dt : float, optional
         Euler step [s] (required with ``method="euler"``, the paper uses 2e-5).
@@ -103,7 +103,7 @@ def solve(
     rate : float, optional
         Principal stretching rate of ``pure-shear`` [1/s], 0 < rate <= 100 (required there).
     angle : float, optional
-        Angle of the major stretching axis of ``pure-shear`` to X [deg], |angle| <= 360,
+        Angle of the major stretching axis of ``pure-shear`` to X [deg], ``|angle|`` <= 360,
         default 0.
     gamma_amplitude : float, optional
         Strain amplitude of ``cyclic-simple-shear`` [-], 1e-6 <= gamma_amplitude <= 100
@@ -113,8 +113,8 @@ def solve(
     flow_file : str or path, optional
         The CSV table of ``table`` (required there): header
         ``t_s,L11_per_s,L12_per_s,L21_per_s,L22_per_s``, '#' comment lines, t from 0
-        strictly increasing, 2 to 10**6 rows, at most 50 MB, |L_ij| <= 100, isochoric
-        (|L11 + L22| <= 1e-9 max|L|) unless chi > 0; t_end at most its last time.
+        strictly increasing, 2 to 10**6 rows, at most 50 MB, ``|L_ij|`` <= 100, isochoric
+        (``|L11 + L22|`` <= 1e-9 max|L|) unless chi > 0; t_end at most its last time.
 
     Returns
     -------

@@ -41,8 +41,8 @@ class ParameterError(ValueError):
 #: the limit phi -> 0 of eq (33) is still approached as closely as a solve can resolve.
 PHI_MIN = 1.0e-6
 
-# (low, high, low inclusive, high inclusive, unit). These bounds keep every solve finite
-# and its work bounded; see the README for why each is where it is.
+#: Parameter -> (low, high, low inclusive, high inclusive, unit). These bounds keep every
+#: solve finite and its work bounded; see the README for why each is where it is.
 LIMITS = {
     "phi": (PHI_MIN, 90.0, True, True, "deg"),
     "phi_band": (0.0, 90.0, True, True, "deg"),
@@ -67,7 +67,7 @@ MAX_EULER_STEPS = 100_000_000
 #: solution turns by thousands of radians and an explicit solver would hang.
 MAX_ADAPTIVE_WORK = 2.0e4
 #: Euler's method (32) is stable for a locally linear problem only while dt x max|df/dtheta_T|
-#: stays below this (|1 + dt lambda| <= 1 for real lambda < 0); beyond it the steps do not
+#: stays below this (``|1 + dt lambda|`` <= 1 for real lambda < 0); beyond it the steps do not
 #: approximate the solution, and a Result says so (``success`` False, the message why).
 EULER_STABILITY_LIMIT = 2.0
 #: Largest batch (number of parameter sets) of one call.

@@ -1,0 +1,61 @@
+"""Timings of fitting measured data (rpam.fit, rpam.compare) beside one solve, in one run.
+
+    python benchmarks/fit.py [--repeat 7]
+
+The data: rpam.solve("revised-double-shearing", phi=35, h=2) at 2001 points (the solver's
+default grid) with seeded Gaussian noise of 1 deg on theta_T, sigma given. Prints medians
+after a warm-up (numba's compilation and scipy's import are not counted): one solve of the
+same model, a fit of h from a start 50 % off with its profile-likelihood interval, the same
+fit without the interval, and rpam.compare over the four default models (coaxial,
+double-shearing, revised-double-shearing, cosserat). Ratios are against the one solve.
+Target (issue 16): the fit of h <= 0.5 s on this machine.
+"""
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+
+import rpam
+
+MODEL = "revised-double-shearing"
+
+
+def median_time(fn, repeat):
+    ts = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t0)
+    return statistics.median(ts)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=7)
+    args = ap.parse_args(argv)
+    r = rpam.solve(MODEL, phi=35, h=2)
+    y = np.asarray(r.theta_T) + np.random.default_rng(1).normal(0.0, 1.0, r.t.size)
+    data = rpam.Measured.from_arrays(r.t, theta_T=y, sigma=1.0)
+    # warm-up: compile and import everything once
+    f = rpam.fit(data, MODEL, phi=35, start={"h": 3.0})
+    rpam.compare(data)
+
+    t_solve = median_time(lambda: rpam.solve(MODEL, phi=35, h=2), args.repeat)
+    t_fit = median_time(lambda: rpam.fit(data, MODEL, phi=35, start={"h": 3.0}), args.repeat)
+    t_fit0 = median_time(lambda: rpam.fit(data, MODEL, phi=35, start={"h": 3.0}, intervals=False), args.repeat)
+    t_cmp = median_time(lambda: rpam.compare(data), args.repeat)
+    iv = f.intervals["h"]
+    print(f"data: {r.t.size} points of theta_T, sigma = 1 deg; fit h = {f.estimates['h']:.4f}, "
+          f"interval = [{iv.low:.4f}, {iv.high:.4f}] (true h = 2)")
+    print(f"{'one solve (' + MODEL + ', 2001 points)':<52} {t_solve * 1e3:9.2f} ms   1.0x")
+    for label, t in ((f"fit h, with its 95 % profile interval ({f.nfev} model evaluations)", t_fit),
+                     ("fit h, no interval", t_fit0),
+                     ("compare, 4 models (intervals off)", t_cmp)):
+        print(f"{label:<52} {t * 1e3:9.2f} ms {t / t_solve:6.1f}x")
+    print(f"target: fit h <= 500 ms: {'met' if t_fit <= 0.5 else 'NOT met'} ({t_fit * 1e3:.0f} ms)")
+
+
+if __name__ == "__main__":
+    main()
