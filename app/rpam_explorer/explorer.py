@@ -25,6 +25,7 @@ from . import browser, faults, gcpolicy, query
 from .calibration_view import CalibrationView
 from .controls import Controls
 from .curves import CurvesView, preset_caption
+from .data_view import DataView
 from .element_view import ElementView
 from .lockmap_view import LockMapView
 from .plots import MODEL_ORDER
@@ -38,7 +39,7 @@ log = logging.getLogger(__name__)
 TEXT_DELAY_MS = 120
 #: The tabs after the first, built when first shown: (title, attribute, class).
 LAZY_TABS = (("Element", "element", ElementView), ("Lock map", "lockmap", LockMapView),
-             ("Calibrate h", "calibration", CalibrationView))
+             ("Calibrate h", "calibration", CalibrationView), ("Data", "data", DataView))
 
 
 class Explorer(pn.viewable.Viewer):
@@ -58,6 +59,7 @@ class Explorer(pn.viewable.Viewer):
         self.element = None  # built when its tab is first shown
         self.lockmap = None
         self.calibration = None
+        self.data = None
         self._element_stale = False
         self._lazy_cols = {}
         if session_args is None and served():
@@ -339,7 +341,8 @@ class Explorer(pn.viewable.Viewer):
         view = getattr(self, attr)
         if view is None:
             cls = {a: c for _, a, c in LAZY_TABS}[attr]
-            view = cls(self.state)
+            # the data view draws its points on the explorer's figures
+            view = cls(self.state, self.figures) if attr == "data" else cls(self.state)
             setattr(self, attr, view)
             if attr == "element":
                 view.start_at(self.state.cursor)
@@ -393,6 +396,8 @@ class Explorer(pn.viewable.Viewer):
             self.calibration.release()
         if self.element is not None:
             self.element.release()
+        if self.data is not None:
+            self.data.release()
         self.lockmap = None
         self.controls.flow.release()
         self.curves.release()

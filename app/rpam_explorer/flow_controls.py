@@ -22,6 +22,7 @@ import tempfile
 import panel as pn
 
 from .state import FLOW_SETTINGS
+from .uploads import arrived
 from .workarounds import no_debounce, one_message
 
 #: Largest table upload [bytes]: 5 MB, about 10**5 rows (the CLI's cap, for a file on disk,
@@ -123,18 +124,11 @@ class FlowControls:
 
     # --- the upload -------------------------------------------------------------------------
     def _on_upload(self, event):
-        # the dropper's value holds every file dropped that the page has not removed (a new
-        # file does not always remove the one before): the one that arrived now is the one
-        # whose content object was not there at the last event
         files = dict(event.new or {})
-        new = [(n, d) for n, d in files.items() if self._seen.get(n) is not d]
+        got = arrived(self._seen, files)  # the file that is new in the dropper (uploads.py)
         self._seen = files
-        if not new:
-            return
-        name, data = new[-1]
-        if isinstance(data, str):  # the dropper gives text files as text
-            data = data.encode("utf-8")
-        self.receive(name, data)
+        if got is not None:
+            self.receive(*got)
 
     def receive(self, name, data):
         """Keep an uploaded table (``data``: its bytes) and point the state at it; rpam checks

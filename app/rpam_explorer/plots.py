@@ -1,7 +1,8 @@
 """The explorer's three Bokeh figures, built once per session and updated in place.
 
 Every number drawn comes from an :class:`rpam.Exploration` (and :func:`rpam.state_at` for
-the time cursor): this module only arranges the solver's arrays into column data.
+the time cursor, an :class:`rpam.Measured` for the data tab's points): this module only
+arranges rpam's arrays into column data.
 Updating replaces ``ColumnDataSource.data`` (and a few label texts); the figures and their
 ranges are never rebuilt, so a user's zoom is kept until they press reset.
 """
@@ -9,6 +10,7 @@ ranges are never rebuilt, so a user's zoom is kept until they press reset.
 from __future__ import annotations
 
 import numpy as np
+from bokeh.core.properties import value
 from bokeh.models import (AllIndices, ColumnDataSource, CustomJS, HoverTool, Legend, LegendItem, Line,
                           MultiLine, Patches, Scatter, Span, Title, UnionRenderers, VStrip)
 from bokeh.palettes import Blues256, Greens256, Oranges256, Purples256, linear_palette
@@ -391,6 +393,9 @@ class Figures:
                             text_font_style="normal")
         self.theta.add_layout(self.note_theta, "above")
         self.dev.add_layout(self.note_i, "above")
+        # the measured points (the data tab): no Bokeh model until data is first shown
+        self.src_theta_data = self.src_i_data = None
+        self._measured = None
 
     def _share_filter(self):
         """One "all indices" filter for every renderer's view (each view is its own, see
@@ -437,7 +442,7 @@ class Figures:
                     vals = [r.params[view.family] for r in view.curves[m]]
                     label += f" ({SYMBOLS[view.family]} {min(vals):g}…{max(vals):g}, dark→light)"
                 entries.append((m, label, shades(m, len(view.curves[m]))[0]))
-        signature = (tuple(entries), has_none)
+        signature = (tuple(entries), has_none, self.src_theta_data is not None)
         if self._signatures.get("legend") != signature:  # new legend items only when they change
             none = "no real solution (shaded)"
             for m, _, colour in entries:  # the icon shows the first curve's colour
@@ -445,13 +450,16 @@ class Figures:
                     set_stand_in_colour(stand_in, colour)
             self.theta_legend.items = [LegendItem(label=lb, renderers=[self.legend_theta[m]])
                                        for m, lb, _ in entries] \
-                + ([LegendItem(label=none, renderers=[self.legend_none_theta])] if has_none else [])
+                + ([LegendItem(label=none, renderers=[self.legend_none_theta])] if has_none else []) \
+                + self._measured_items("theta")
             self.i_legend.items = [LegendItem(label="±φ/2 (free-rotating bounds)",
                                               renderers=[self.legend_bounds])] \
                 + [LegendItem(label=lb, renderers=[self.legend_i[m]]) for m, lb, _ in entries] \
-                + ([LegendItem(label=none, renderers=[self.legend_none_i])] if has_none else [])
+                + ([LegendItem(label=none, renderers=[self.legend_none_i])] if has_none else []) \
+                + self._measured_items("i")
             self._signatures["legend"] = signature
         _assign(self.dev.xaxis[0], "axis_label", X_AXES[x_axis])
+        self._measured_x(x_axis)
         # an empty note keeps its line (a no-break space), so that a note coming or going
         # (phi crossing 30 deg with the Cosserat-type model shown) does not re-lay out the page
         note = "\n".join(_short_note(n) for n in view.notes) or NO_NOTE
@@ -471,6 +479,50 @@ class Figures:
                 return
         _replace(src, data)
         self._signatures[key] = signature
+
+    # --- measured points (the data tab), added to the figures when first shown ---------------
+    def show_measured(self, measured, x_axis="t", label=None):
+        """Draw ``measured`` (an :class:`rpam.Measured`) on the θ_T–θ_D and i plots: θ_T
+        against θ_D, and i against t or θ_D as ``x_axis`` says (every array is the
+        Measured's own: its theta_D comes from rpam). The two sources ("theta-data",
+        "i-data") and their glyphs are added to the figures the first time, so that a
+        session that never loads data has none of their Bokeh models."""
+        if self.src_theta_data is None:
+            self._add_measured()
+        self._measured = measured
+        _replace(self.src_theta_data, {"x": measured.theta_D, "y": measured.theta_T})
+        self._measured_x(x_axis, force=True)
+        text = label or f"measured: {measured.source} ({measured.n} points)"
+        for item in self._data_items.values():
+            if getattr(item.label, "value", None) != text:
+                item.label = value(text)  # a text, not a column's name
+
+    def _add_measured(self):
+        self.src_theta_data = self._cds({"x": [], "y": []}, name="theta-data")
+        self.src_i_data = self._cds({"x": [], "y": []}, name="i-data")
+        self._data_items = {}
+        for key, fig, src, legend in (("theta", self.theta, self.src_theta_data, self.theta_legend),
+                                      ("i", self.dev, self.src_i_data, self.i_legend)):
+            r = _glyph(fig, src, Scatter(x="x", y="y", size=4, marker="circle", fill_color="#555555",
+                                         fill_alpha=0.55, line_color=None), name=f"points-{key}-data")
+            r.view.filter = self._all_indices
+            # the item shows the real renderer: its legend is rebuilt when the points change
+            # (an upload, a change of the i plot's x), never when a slider moves
+            item = LegendItem(label=value("measured"), renderers=[r])
+            self._data_items[key] = item
+            legend.items = [*legend.items, item]
+        self._signatures.pop("legend", None)  # the next update lists the item with the models
+
+    def _measured_items(self, key):
+        return [] if self.src_theta_data is None else [self._data_items[key]]
+
+    def _measured_x(self, x_axis, force=False):
+        """The i plot's points against t or θ_D (the explorer's x-axis choice)."""
+        m = self._measured
+        if m is None or (not force and self._signatures.get("i-data") == x_axis):
+            return
+        _replace(self.src_i_data, {"x": m.t if x_axis == "t" else m.theta_D, "y": m.i})
+        self._signatures["i-data"] = x_axis
 
     def present(self, on):
         """Larger type and plots sized for a 1280×720 projector (``on``), or the default."""
@@ -496,11 +548,13 @@ class Figures:
         for src in self.sources():
             src.data = {k: [] for k in src.data}
         self._signatures.clear()
+        self._measured = None
 
     def sources(self):
+        data = [s for s in (self.src_theta_data, self.src_i_data) if s is not None]
         return [self.src_E, self.src_D, self.src_strain_now, self.src_bounds, self.src_none_theta,
                 self.src_none_i, self.src_theta_now,
-                self.src_i_now, *self.src_theta.values(), *self.src_i.values()]
+                self.src_i_now, *self.src_theta.values(), *self.src_i.values(), *data]
 
 
 def _same(a, b):
