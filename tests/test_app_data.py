@@ -6,7 +6,6 @@ nothing to a fresh session's document."""
 
 import sys
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -18,6 +17,7 @@ sys.path.insert(0, str(APP))
 
 pytest.importorskip("panel")
 from rpam_explorer import Explorer, explorer as explorer_module  # noqa: E402
+from ._dropper import drop  # noqa: E402
 from rpam_explorer.flow_controls import UPLOAD_MAX_BYTES  # noqa: E402
 
 H_TRUE = 3.0  # not the explorer's default h (2), so that "Use these values" moves it
@@ -208,11 +208,11 @@ def test_the_dropper_hands_on_the_file_that_just_arrived(dv):
     got = []
     dv.receive = lambda name, data: got.append((name, data))
     first = "t_s,theta_T_deg\n0,1\n1,2\n"
-    dv._on_upload(SimpleNamespace(new={"a.csv": first}))
+    drop(dv.dropper, {"a.csv": first})
     assert got == [("a.csv", first.encode())]
-    dv._on_upload(SimpleNamespace(new={"a.csv": first, "b.csv": b"x"}))
+    drop(dv.dropper, {"a.csv": first, "b.csv": b"x"})
     assert got[-1] == ("b.csv", b"x")
-    dv._on_upload(SimpleNamespace(new={"a.csv": first}))  # a file removed in the page: nothing new
+    drop(dv.dropper, {"a.csv": first})  # a file removed in the page: nothing new
     assert len(got) == 2
 
 
@@ -265,3 +265,4 @@ def test_a_fresh_session_pays_only_for_the_tabs_shell(monkeypatch):
     names = {m.name for m in doc.models}
     assert {"theta-data", "i-data"} <= names
     doc.validate()
+

@@ -17,6 +17,7 @@ sys.path.insert(0, str(APP))
 
 pytest.importorskip("panel")
 from rpam_explorer import Explorer, query  # noqa: E402
+from ._dropper import drop  # noqa: E402
 from rpam_explorer.flow_controls import UPLOAD_MAX_BYTES, safe_name  # noqa: E402
 
 HEADER = b"t_s,L11_per_s,L12_per_s,L21_per_s,L22_per_s\n"
@@ -257,18 +258,17 @@ def test_any_flow_link_opens_a_view_with_messages_never_a_traceback(flow, values
 def test_the_dropper_hands_on_the_file_that_just_arrived(ex):
     """The page's dropper may keep the previous file in its value beside the new one (and
     gives text files as text): the new one is solved."""
-    from types import SimpleNamespace
-
     fc = ex.controls.flow
     fc.build()
     first = SHEAR.decode()
-    fc._on_upload(SimpleNamespace(new={"a.csv": first}))
+    drop(fc.dropper, {"a.csv": first})
     assert os.path.basename(ex.state.flow_file) == "a.csv" and not shown(ex)
-    fc._on_upload(SimpleNamespace(new={"a.csv": first, "b.csv": "t_s,L11_per_s\n"}))
+    drop(fc.dropper, {"a.csv": first, "b.csv": "t_s,L11_per_s\n"})
     assert os.path.basename(ex.state.flow_file) == "b.csv" and "the header" in shown(ex)["flow_file"]
     again = SHEAR.decode()  # the same name again, a new upload
-    fc._on_upload(SimpleNamespace(new={"a.csv": again, "b.csv": "t_s,L11_per_s\n"}))
+    drop(fc.dropper, {"a.csv": again, "b.csv": "t_s,L11_per_s\n"})
     assert os.path.basename(ex.state.flow_file) == "a.csv" and not shown(ex)
     n = len(fc._uploads)
-    fc._on_upload(SimpleNamespace(new={"a.csv": again}))  # a file removed in the page: nothing new
+    drop(fc.dropper, {"a.csv": again})  # a file removed in the page: nothing new
     assert len(fc._uploads) == n
+

@@ -27,10 +27,10 @@ import rpam
 # rpam's tables of what each model can fit (in rpam._fit.__all__, not re-exported by rpam)
 from rpam._fit import BASELINE, COMPARE_MODELS, DEFAULT_FREE, MODEL_PARAMETERS
 
-from .flow_controls import UPLOAD_MAX_BYTES, safe_name
+from .flow_controls import safe_name
 from .plots import MODEL_ORDER
 from .state import FLOW_LABELS, FLOW_SETTINGS
-from .uploads import arrived
+from .uploads import UPLOAD_MAX_BYTES, csv_dropper
 from .workarounds import one_message
 
 log = logging.getLogger(__name__)
@@ -137,13 +137,9 @@ class DataView:
         self.result = None  # the last good rpam.FitResult (of self.measured)
         self.comparison = None
         self._origin = {}
-        self._seen = {}  # the dropper's files at its last event
         W, p, sl = pn.widgets, self.settings.param, dict(width=320)
         mb = UPLOAD_MAX_BYTES / 1e6
-        self.dropper = W.FileDropper(accepted_filetypes=[".csv", "text/csv", "text/plain"], multiple=False,
-                                     max_file_size=f"{mb:g}MB", chunk_size=10**6, layout="compact",
-                                     css_classes=["rpam-data-upload"], **sl)
-        self.dropper.param.watch(self._on_upload, "value")
+        self.dropper = csv_dropper("rpam-data-upload", lambda name, data: self.receive(name, data), **sl)
         self.note = pn.pane.HTML(
             "<p>CSV with <code>t_s</code> [s] and <code>theta_T_deg</code> or <code>i_deg</code> [°], "
             "optionally <code>sigma_deg</code> [°] (each point's uncertainty); other columns are "
@@ -178,13 +174,6 @@ class DataView:
             one_message(w)
 
     # --- the upload -------------------------------------------------------------------------
-    def _on_upload(self, event):
-        files = dict(event.new or {})
-        got = arrived(self._seen, files)  # the file that is new in the dropper (uploads.py)
-        self._seen = files
-        if got is not None:
-            self.receive(*got)
-
     def explorer_loading(self):
         """The explorer's flow settings as rpam's loading keywords."""
         s = self.state
@@ -334,7 +323,6 @@ class DataView:
 
     def release(self):
         self.measured = self.result = self.comparison = None
-        self._seen = {}
 
     def panel(self):
         w = self.widgets

@@ -22,12 +22,9 @@ import tempfile
 import panel as pn
 
 from .state import FLOW_SETTINGS
-from .uploads import arrived
+from .uploads import UPLOAD_MAX_BYTES, csv_dropper
 from .workarounds import no_debounce, one_message
 
-#: Largest table upload [bytes]: 5 MB, about 10**5 rows (the CLI's cap, for a file on disk,
-#: is rpam's 50 MB; an upload crosses the websocket and is solved at every change).
-UPLOAD_MAX_BYTES = 5 * 10**6
 #: Uploads kept per session (the last good view may still read an older one).
 UPLOADS_KEPT = 3
 #: The widgets of each flow's parameters (A and omega are the sidebar's).
@@ -60,7 +57,6 @@ class FlowControls:
         self.upload_note = None
         self._dir = None
         self._uploads = []  # paths written, oldest first
-        self._seen = {}  # the dropper's files at its last event
         self._count = 0
         state.param.watch(self._on_flow, ["flow"])
 
@@ -76,10 +72,7 @@ class FlowControls:
             no_debounce(w[name])
         w["shape"] = W.RadioButtonGroup.from_param(p.shape, css_classes=["rpam-shape"], **sl)
         mb = UPLOAD_MAX_BYTES / 1e6
-        self.dropper = W.FileDropper(accepted_filetypes=[".csv", "text/csv", "text/plain"], multiple=False,
-                                     max_file_size=f"{mb:g}MB", chunk_size=10**6, layout="compact",
-                                     css_classes=["rpam-upload"], **sl)
-        self.dropper.param.watch(self._on_upload, "value")
+        self.dropper = csv_dropper("rpam-upload", lambda name, data: self.receive(name, data), **sl)
         self.upload_note = pn.pane.HTML(
             f"<p>CSV of L(t): <code>t_s,L11_per_s,L12_per_s,L21_per_s,L22_per_s</code> [s, 1/s], "
             f"t from 0 increasing, piecewise linear between rows; at most {mb:g} MB here "
@@ -123,13 +116,6 @@ class FlowControls:
         self.show_for(event.new)
 
     # --- the upload -------------------------------------------------------------------------
-    def _on_upload(self, event):
-        files = dict(event.new or {})
-        got = arrived(self._seen, files)  # the file that is new in the dropper (uploads.py)
-        self._seen = files
-        if got is not None:
-            self.receive(*got)
-
     def receive(self, name, data):
         """Keep an uploaded table (``data``: its bytes) and point the state at it; rpam checks
         it when the view is solved. Returns the path, or None (too large: a message)."""

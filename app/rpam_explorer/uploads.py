@@ -19,3 +19,31 @@ def arrived(before, files):
         return None
     name, data = new[-1]
     return name, data.encode("utf-8") if isinstance(data, str) else data
+
+
+#: Largest upload of a CSV into the explorer [bytes]: 5 MB, about 10**5 rows (the CLI's caps,
+#: for files on disk, are rpam's 50 MB; an upload crosses the websocket).
+UPLOAD_MAX_BYTES = 5 * 10**6
+
+
+def csv_dropper(css_class, on_file, **kw):
+    """A FileDropper for one CSV of at most :data:`UPLOAD_MAX_BYTES` (refused in the browser
+    before it is sent; sent in 1 MB chunks), calling ``on_file(name, data)`` with the file
+    that arrived (:func:`arrived`)."""
+    import panel as pn
+
+    dropper = pn.widgets.FileDropper(accepted_filetypes=[".csv", "text/csv", "text/plain"], multiple=False,
+                                     max_file_size=f"{UPLOAD_MAX_BYTES / 1e6:g}MB", chunk_size=10**6,
+                                     layout="compact", css_classes=[css_class], **kw)
+    seen = {}
+
+    def changed(event):
+        files = dict(event.new or {})
+        got = arrived(seen, files)
+        seen.clear()
+        seen.update(files)
+        if got is not None:
+            on_file(*got)
+
+    dropper.param.watch(changed, "value")
+    return dropper
