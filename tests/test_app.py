@@ -185,9 +185,12 @@ def test_readout_lists_every_average_as_escaped_html(ex):
 
 
 def test_a_change_sets_no_message_pane_that_stays_the_same(ex):
-    """Each change used to set all 15 message panes; now only those whose text changes."""
+    """Each change used to set all 15 message panes; now only those whose text changes. A
+    pane is made the first time its control has a message (a session opens with the two
+    above the plots only)."""
+    assert sorted(ex.controls.messages) == ["other", "url"]
     sets = []
-    for pane in ex.controls.messages.values():
+    for pane in [ex.controls.messages[c] for c in ("phi", "A", "url", "other")]:
         pane.param.watch(lambda *es: sets.extend(e.name for e in es), ["object", "visible"],
                          onlychanged=False)
     for phi in (20.0, 25.5, 31.0):
@@ -420,10 +423,11 @@ def test_every_control_handles_its_browser_changes_and_clicks_held_when_free(ex)
 
 #: Bokeh models of a freshly opened session's document (the explorer tab; the other tabs
 #: are built when first shown). Measured 366 after issue 13's cuts (462 before), 342 with one
-#: filter shared by the renderers' views: each model
+#: filter shared by the renderers' views, 355 with the tour button, the chi box, the flow
+#: selector and the Data tab, 340 with the message panes made when first needed: each model
 #: costs the server about a millisecond to make and serialise (docs/deployment.md), so a
 #: change that adds many should say why and raise this.
-MODEL_BUDGET = 355
+MODEL_BUDGET = 345
 
 
 def _opened():

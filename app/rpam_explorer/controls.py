@@ -13,6 +13,7 @@ import math
 import panel as pn
 
 from .flow_controls import FLOW_CONTROLS, FlowControls
+from .messages import Messages, message_pane
 from .state import CONTROLS, CURSOR_STEPS
 from .workarounds import no_debounce, one_message
 
@@ -64,9 +65,14 @@ class Controls:
         self.download = W.FileDownload(callback=csv_download, filename="rpam.csv",
                                        label="Download CSV of what is plotted", color="primary",
                                        width=300, css_classes=["rpam-download"])
-        self.messages = {c: pn.pane.Alert("", alert_type="danger", visible=False, margin=(0, 10),
-                                          css_classes=["rpam-message", f"rpam-msg-{c}"])
-                         for c in CONTROLS if c not in FLOW_CONTROLS}
+        # a control's message pane is made the first time it has a message (most sessions
+        # never show most of them, and each is a Bokeh model of every session's opening);
+        # the two above the plots are made now
+        self._col = None  # the sidebar, once laid out
+        self._after = {}  # control -> what its message follows in the sidebar
+        self.messages = Messages(self._make_message)
+        for c in ("url", "other"):
+            self.messages[c] = message_pane(c)
         # the flow selector; its parameter boxes are built when another flow is first chosen
         self.flow = FlowControls(state, w, self.messages, sl)
         # "= 0.04π" under A and omega where the value is such a multiple (pi_multiple)
@@ -82,14 +88,27 @@ class Controls:
         whose text stays the same is not touched (each set is a websocket message). A
         message of a flow box not built (a link's table flow, refused) shows under the flow."""
         messages = dict(messages)
-        for c in [c for c in messages if c not in self.messages]:
+        for c in [c for c in messages if c not in self.messages and (c in FLOW_CONTROLS or c not in CONTROLS)]:
             text = messages.pop(c)
             to = "flow" if c in FLOW_CONTROLS else "other"
             messages[to] = (messages[to] + " " if to in messages else "") + text
-        for c, pane in self.messages.items():
+        for c, text in messages.items():
+            if text:
+                self.messages[c]  # made (and placed) now if it was not yet
+        for c, pane in list(self.messages.items()):
             text = self.flow.shown(messages.get(c, ""))
             if pane.object != text:
                 pane.param.update(object=text, visible=bool(text))
+
+    def _make_message(self, c):
+        """The message pane of control ``c``, made now and placed after its control."""
+        if c not in CONTROLS or c in FLOW_CONTROLS:
+            raise KeyError(c)
+        pane = message_pane(c)
+        if self._col is not None:
+            anchor = self._after[c]
+            self._col.insert(self._col.objects.index(anchor) + 1, pane)
+        return pane
 
     def show_pi(self, state):
         """The π multiple of A and omega beside their boxes (or nothing)."""
@@ -100,26 +119,38 @@ class Controls:
                 self.pi_text[name].object = text
 
     def sidebar(self):
-        w, m = self.widgets, self.messages
-        col = pn.Column(
-            pn.pane.Markdown("### Models"), w["models"], m["models"],
-            pn.pane.Markdown("### Material"),
-            w["phi"], m["phi"], w["h"], m["h"], w["theta0"], m["theta0"], w["chi"], m["chi"],
-            pn.pane.Markdown("### Flow: the loading path"),
-            w["flow"], m["flow"],
-            w["A"], self.pi_text["A"], m["A"], w["omega"], self.pi_text["omega"], m["omega"],
-            *([self.flow.area] if self.flow.area is not None else []),
-            pn.pane.Markdown("### Duration and integration"),
-            w["duration"], w["t_end"], m["t_end"], w["rotation"], m["rotation"],
-            w["method"], m["method"], w["dt"], m["dt"],
-            pn.pane.Markdown("### Curve family"),
-            w["family"], m["family"], w["values"], m["values"],
-            pn.pane.Markdown("### Readout window"),
-            w["window_lo"], w["window_hi"], m["window"],
-            pn.pane.Markdown("### Download"),
-            w["csv_model"], self.download,
-            width=340, scroll=False,
-        )
+        w, pi = self.widgets, self.pi_text
+        # (object, control whose message follows it or None)
+        items = [
+            (pn.pane.Markdown("### Models"), None), (w["models"], "models"),
+            (pn.pane.Markdown("### Material"), None),
+            (w["phi"], "phi"), (w["h"], "h"), (w["theta0"], "theta0"), (w["chi"], "chi"),
+            (pn.pane.Markdown("### Flow: the loading path"), None), (w["flow"], "flow"),
+            (w["A"], None), (pi["A"], "A"), (w["omega"], None), (pi["omega"], "omega"),
+            (pn.pane.Markdown("### Duration and integration"), None),
+            (w["duration"], None), (w["t_end"], "t_end"), (w["rotation"], "rotation"),
+            (w["method"], "method"), (w["dt"], "dt"),
+            (pn.pane.Markdown("### Curve family"), None), (w["family"], "family"), (w["values"], "values"),
+            (pn.pane.Markdown("### Readout window"), None), (w["window_lo"], None), (w["window_hi"], "window"),
+            (pn.pane.Markdown("### Download"), None), (w["csv_model"], None), (self.download, None),
+        ]
+        objects = []
+        for obj, c in items:
+            objects.append(obj)
+            if c is not None:
+                self._after[c] = obj
+                if c in self.messages:  # a message made before the page was laid out
+                    objects.append(self.messages[c])
+            if obj is pi["omega"] and self.flow.area is not None:
+                objects.append(self.flow.area)
+        col = pn.Column(*objects, width=340, scroll=False)
+        self._col = col
         if self.flow.area is None:  # the flow's boxes go after omega's message when built
-            self.flow.place = lambda area: col.insert(col.objects.index(m["omega"]) + 1, area)
+            def place(area):
+                at = col.objects.index(pi["omega"]) + 1
+                if "omega" in self.messages:
+                    at = col.objects.index(self.messages["omega"]) + 1
+                col.insert(at, area)
+            self.flow.place = place
         return col
+

@@ -21,6 +21,7 @@ import tempfile
 
 import panel as pn
 
+from .messages import message_pane
 from .state import FLOW_SETTINGS
 from .uploads import UPLOAD_MAX_BYTES, csv_dropper
 from .workarounds import no_debounce, one_message
@@ -80,8 +81,7 @@ class FlowControls:
             css_classes=["rpam-upload-note"], margin=(0, 10), width=sl.get("width", 300))
         self.file_text = pn.pane.HTML("", css_classes=["rpam-flow-file"], margin=(0, 10))
         for c in FLOW_CONTROLS:
-            self._messages[c] = pn.pane.Alert("", alert_type="danger", visible=False, margin=(0, 10),
-                                              css_classes=["rpam-message", f"rpam-msg-{c}"])
+            self._messages[c] = message_pane(c)
         for name in FLOW_WIDGETS:
             one_message(w[name])
         m = self._messages
