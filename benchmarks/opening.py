@@ -1,6 +1,7 @@
 """Opening sessions: a class that opens the explorer's link at the same moment.
 
     python benchmarks/opening.py [--sessions 1 10 40] [--num-procs 1] [--background 3] [--url URL]
+                                 [--sources K]
 
 Starts the explorer as the README's serve command does (``python -m app.serve``, with
 ``--num-procs`` as given; or uses ``--url``, e.g. a proxy in front of several servers),
@@ -62,7 +63,8 @@ class TimedSession(wsclient.Session):
 
     async def open_timed(self):
         t0 = time.perf_counter()
-        resp = await AsyncHTTPClient().fetch(HTTPRequest(self.base, request_timeout=self.timeout))
+        resp = await AsyncHTTPClient().fetch(HTTPRequest(self.base, request_timeout=self.timeout,
+                                                         network_interface=self.local_address))
         html = resp.body.decode()
         t_get = time.perf_counter() - t0
         doc = await self.connect(html)
@@ -70,9 +72,19 @@ class TimedSession(wsclient.Session):
         return t_get, time.perf_counter() - t0
 
 
+#: Local addresses the clients leave from, in turn (127.0.0.1 ... 127.0.0.SOURCES): one
+#: machine's clients then look like a class's many machines to a proxy that hashes the
+#: client address (benchmarks/replicas.py). 1: every client from 127.0.0.1.
+SOURCES = 1
+
+
+def source_address(k):
+    return None if SOURCES <= 1 else f"127.0.0.{1 + k % SOURCES}"
+
+
 async def open_many(url, n, errors):
     """n sessions started at the same moment: (sessions, their open times [s])."""
-    sessions = [TimedSession(url, timeout=TIMEOUT) for _ in range(n)]
+    sessions = [TimedSession(url, timeout=TIMEOUT, local_address=source_address(k)) for k in range(n)]
 
     async def one(s):
         try:
@@ -162,7 +174,12 @@ def main(argv=None):
     ap.add_argument("--background", type=int, default=3,
                     help="open sessions changing φ while the N open (default 3)")
     ap.add_argument("--url", help="measure this server instead of starting one (no CPU or RSS figures)")
+    ap.add_argument("--sources", type=int, default=1,
+                    help="clients leave from 127.0.0.1 ... 127.0.0.K in turn (default 1), for a proxy "
+                         "that hashes the client address")
     args = ap.parse_args(argv)
+    global SOURCES
+    SOURCES = max(1, min(args.sources, 254))
     with tempfile.TemporaryDirectory() as tmp:
         if args.url:
             print(f"explorer at {args.url}")

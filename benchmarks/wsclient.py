@@ -56,8 +56,10 @@ def find_models(doc):
 class Session:
     """One explorer session over the Bokeh protocol."""
 
-    def __init__(self, base_url, timeout=60.0):
-        self.base, self.timeout = base_url.rstrip("/") + "/", timeout
+    def __init__(self, base_url, timeout=60.0, local_address=None):
+        # the local address the connections leave from (127.0.0.k on loopback), so that a
+        # proxy that hashes the client address spreads a class over its servers
+        self.base, self.timeout, self.local_address = base_url.rstrip("/") + "/", timeout, local_address
         self.ws = None
         self.slider = self.source = None
 
@@ -96,7 +98,7 @@ class Session:
         token = TOKEN.search(html).group(1)
         url = "ws" + self.base[4:] + "ws"
         req = HTTPRequest(url, headers={"Origin": self.base.rstrip("/")},
-                          request_timeout=self.timeout)
+                          request_timeout=self.timeout, network_interface=self.local_address)
         self.ws = await websocket_connect(req, subprotocols=["bokeh", token])
         # as a browser does: each message is three or more small frames, which Nagle's
         # algorithm would hold back until the server's delayed ACK (~40 ms on loopback)
