@@ -4,6 +4,17 @@
 # It runs with a read-only root filesystem (all it writes at run time goes under /tmp):
 #   docker run --read-only --tmpfs /tmp -p 5006:5006 -e RPAM_ALLOW_ORIGIN=localhost:5006 rpam
 # More (reverse proxy, processes, sessions): docs/deployment.md
+#
+# Two stages: the first builds rpam's wheel (rpam and the explorer, rpam_explorer) from the
+# source; the second installs that wheel with the [app] extra at the locked versions
+# (constraints.txt, made by python tools/lock.py) and runs the installed command.
+FROM python:3.11-slim AS build
+WORKDIR /src
+COPY pyproject.toml README.md LICENSE ./
+COPY rpam ./rpam
+COPY app ./app
+RUN pip wheel --no-cache-dir --disable-pip-version-check --no-deps --wheel-dir /wheels .
+
 FROM python:3.11-slim
 
 ENV PYTHONDONTWRITEBYTECODE=1 \
@@ -19,13 +30,11 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
 RUN useradd --no-create-home --home-dir /tmp --uid 10001 --shell /usr/sbin/nologin rpam
 
 WORKDIR /srv/rpam
-# the project, installed with pip (with the app's extra: panel, bokeh, param, holoviews,
-# matplotlib for the Element tab's GIFs)
-COPY pyproject.toml README.md LICENSE ./
-COPY rpam ./rpam
-RUN pip install ".[app]"
-# the served app and its one serve entry point (app/serve.py, run as python -m app.serve, holds the panel serve argv)
-COPY app ./app
+# the built wheel, installed with pip (not a checkout), with the app's extra (panel, bokeh,
+# param, holoviews, matplotlib for the Element tab's GIFs) at the locked versions
+COPY constraints.txt ./
+COPY --from=build /wheels /wheels
+RUN pip install -c constraints.txt "$(ls /wheels/rpam-*.whl)[app]" && rm -r /wheels
 
 USER rpam
 # Run time writes only under /tmp, so the root filesystem can be read-only (--read-only
@@ -45,6 +54,7 @@ EXPOSE 5006
 HEALTHCHECK --interval=30s --timeout=5s --start-period=40s --retries=3 \
   CMD ["python", "-c", "import os, sys, urllib.request; u = 'http://127.0.0.1:%s/liveness' % os.environ.get('RPAM_PORT', '5006'); sys.exit(0 if urllib.request.urlopen(u, timeout=4).status == 200 else 1)"]
 
-# panel serve on 0.0.0.0 (RPAM_ADDRESS) with --liveness, the allowed websocket origin from
-# RPAM_ALLOW_ORIGIN, and TCP_NODELAY on the websockets: see app/rpam_explorer/serving.py
-CMD ["python", "-m", "app.serve"]
+# the installed command: panel serve on 0.0.0.0 (RPAM_ADDRESS) with --liveness, the allowed
+# websocket origin from RPAM_ALLOW_ORIGIN, and TCP_NODELAY on the websockets: see
+# app/rpam_explorer/serving.py (installed as rpam_explorer.serving)
+CMD ["rpam", "explore"]

@@ -1,18 +1,11 @@
-"""The rpam explorer, served with ``python -m app.serve`` (or ``panel serve app/app.py``).
+"""The rpam explorer for ``panel serve app/app.py`` in a checkout; ``rpam explore`` and
+``python -m app.serve`` serve the same session from rpam_explorer/app.py (in the package).
 
 Bokeh runs this script once per browser session, so each session gets its own Explorer;
-nothing mutable lives at module level.
+nothing mutable lives at module level. What it does is :func:`rpam_explorer.serving.session`
+(the process hooks, the stylesheets from this server, Panel's settings, one Explorer).
 """
 
-import panel as pn
+from rpam_explorer.serving import session
 
-from rpam_explorer import Explorer
-from rpam_explorer.offline import pin_local_resources
-from rpam_explorer.serving import process_hooks
-
-process_hooks()  # once per process (idempotent): TCP_NODELAY, closed-socket logging, see serving.py
-pin_local_resources()  # stylesheets from this server even when sessions open at once, see offline.py
-pn.extension("filedropper", notifications=False, design="native")  # FilePond (the table upload), from this server
-pn.config.throttled = False
-
-Explorer().servable(title="rpam explorer")
+session()

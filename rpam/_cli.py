@@ -20,7 +20,7 @@ from ._validate import ParameterError
 
 #: Subcommand modules, in the order ``--help`` lists them.
 COMMANDS = ["rpam._cli_solve", "rpam._cli_calibrate", "rpam._cli_reproduce", "rpam._cli_lockmap", "rpam._cli_animate",
-            "rpam._cli_fit"]
+            "rpam._cli_explore", "rpam._cli_fit"]
 
 EXIT_USAGE = 2
 EXIT_IO = 74  # EX_IOERR

@@ -4,7 +4,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PYTHON:-python3}
-"$PY" -m pip install --quiet --disable-pip-version-check --root-user-action=ignore -e '.[test]'
+# with the lock (constraints.txt, python tools/lock.py): the suite runs on the locked versions
+"$PY" -m pip install --quiet --disable-pip-version-check --root-user-action=ignore -c constraints.txt -e '.[test]'
 # Browser tests drive Debian's chromium (never a downloaded browser).
 if ! command -v chromium >/dev/null 2>&1; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then

@@ -46,8 +46,9 @@ def test_argv_serves_the_app_with_liveness_and_origins(monkeypatch):
     monkeypatch.delenv("RPAM_ALLOW_ORIGIN", raising=False)
     monkeypatch.delenv("RPAM_ADDRESS", raising=False)
     cmd = serving.argv(port=5123)
-    assert cmd[:3] == ["panel", "serve", str(ROOT / "app" / "app.py")]
-    assert Path(cmd[2]).exists()
+    # the served script is inside the package (the wheel serves it from any directory)
+    assert cmd[:3] == ["panel", "serve", str(ROOT / "app" / "rpam_explorer" / "app.py")]
+    assert Path(cmd[2]).exists() and Path(cmd[2]).name == "app.py"  # the page's route: /app
     assert "--liveness" in cmd and cmd[cmd.index("--liveness-endpoint") + 1] == "liveness"
     assert cmd[cmd.index("--port") + 1] == "5123"
     assert cmd[cmd.index("--address") + 1] == "127.0.0.1"
@@ -201,16 +202,22 @@ RUN_READ_ONLY = "docker run --read-only --tmpfs /tmp -p 5006:5006 -e RPAM_ALLOW_
 def test_dockerfile_has_what_the_issue_requires():
     text = (ROOT / "Dockerfile").read_text()
     lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
-    assert re.match(r"FROM python:3\.\d+-slim$", lines[0])
+    # two stages: the wheel built from the source, then installed (not a checkout) at the lock
+    assert re.match(r"FROM python:3\.\d+-slim AS build$", lines[0])
+    assert re.search(r"^RUN pip wheel .*--no-deps --wheel-dir /wheels \.$", text, re.M)
+    final = text[[m.start() for m in re.finditer(r"^FROM ", text, re.M)][-1]:]
+    assert re.match(r"FROM python:3\.\d+-slim$", final.splitlines()[0])
+    assert re.search(r"^COPY --from=build /wheels /wheels$", final, re.M)
+    assert re.search(r'^RUN pip install -c constraints\.txt "\$\(ls /wheels/rpam-\*\.whl\)\[app\]"', final, re.M)
+    assert not re.search(r"^COPY (rpam|app)\b", final, re.M) and " -e " not in final
     assert re.search(r"^RUN useradd .*\brpam\b", text, re.M)
     assert re.search(r"^USER rpam$", text, re.M)
-    assert re.search(r'^RUN pip install "\.\[app\]"$', text, re.M)
     assert "RPAM_ADDRESS=0.0.0.0" in text and "RPAM_ALLOW_ORIGIN=" in text
     assert re.search(r"^HEALTHCHECK .*", text, re.M) and "/liveness" in text
-    assert re.search(r'^CMD \["python", "-m", "app.serve"\]$', text, re.M)
+    assert re.search(r'^CMD \["rpam", "explore"\]$', text, re.M)  # the installed command
     assert re.search(r"^EXPOSE 5006$", text, re.M)
-    # what the image copies exists, and the serve entry it runs is the tests' one
-    for m in re.finditer(r"^COPY (.+) \S+$", text, re.M):
+    # what the image copies from the build context exists
+    for m in re.finditer(r"^COPY (?!--from=)(.+) \S+$", text, re.M):
         for src in shlex.split(m.group(1)):
             assert (ROOT / src).exists(), src
     ignore = (ROOT / ".dockerignore").read_text().split()
@@ -285,7 +292,7 @@ def first_line(path, min_len=20):
 def leak_markers():
     import panel
 
-    files = [ROOT / "app" / "app.py", ROOT / "rpam" / "_solve.py", ROOT / "app" / "rpam_explorer" / "serving.py",
+    files = [ROOT / "app" / "app.py", serving.APP, ROOT / "rpam" / "_solve.py", ROOT / "app" / "rpam_explorer" / "serving.py",
              ROOT / "README.md", ROOT / "pyproject.toml", panel.__file__]
     return [first_line(f) for f in files] + [b"root:x:0:0:"]
 
@@ -305,6 +312,7 @@ LEAKY_PATHS = [
     "/app/static/../app.py", "/app/..%2fapp.py", "/app/../pyproject.toml", "/liveness/../app.py",
     "/panel-preview/render/app/app.py",
     "/components/..%2f..%2fapp.py", "/components/rpam_explorer.serving/APP/_css/app.py",
+    "/components/rpam_explorer.app/x/_css/app.py", "/app/rpam_explorer/app.py", "/rpam_explorer/app.py",
     "/components/panel/Column/_stylesheets/../../../../app/app.py",
     "/components/panel.io.server/ComponentResourceHandler/__file__/server.py",
 ]

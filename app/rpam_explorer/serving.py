@@ -1,6 +1,9 @@
-"""The one way the explorer is served: the ``panel serve`` argv, used by the README's
-command (``python -m app.serve`` from the repository root, or ``python app/serve.py``),
-the Dockerfile and the tests. docs/deployment.md says how to deploy it.
+"""The one way the explorer is served: the ``panel serve`` argv and :func:`main`, used by
+``rpam explore`` (the installed command, rpam/_cli_explore.py; the Dockerfile runs it), by
+the README's command in a checkout (``python -m app.serve`` from the repository root, or
+``python app/serve.py``) and by the tests; and :func:`session`, what the served script
+(app.py beside this module, in the wheel too) runs for each browser session.
+docs/deployment.md says how to deploy it.
 
 Environment (all optional; a bad value stops ``main`` with one line and exit status 2):
   RPAM_PORT            port, 1..65535 (default 5006)
@@ -26,8 +29,12 @@ import os
 import sys
 from pathlib import Path
 
-#: The served script.
-APP = Path(__file__).resolve().parents[1] / "app.py"
+#: The served script (it calls :func:`session`): inside the package, so that the installed
+#: wheel serves it from any working directory. app/app.py, for ``panel serve app/app.py`` in
+#: a checkout, runs the same function.
+APP = Path(__file__).resolve().with_name("app.py")
+#: The page's title.
+TITLE = "rpam explorer"
 #: Liveness endpoint (``--liveness``): answers 200 while the server is up.
 LIVENESS = "liveness"
 #: Sessions: every 5 s, drop those with no open websocket for 15 s (a closed tab, or a page
@@ -137,7 +144,8 @@ def exec_with_allocator(environ=None, execve=os.execve):
     """Run this command again, in this process (same pid), with ``PYTHONMALLOC=malloc``:
     only on glibc Linux, only when PYTHONMALLOC is unset (a value the user set is kept, e.g.
     ``PYTHONMALLOC=pymalloc`` for Python's default), and only from the program entry
-    (app/serve.py), never from ``main`` (which tests call in their own process).
+    (app/serve.py, ``rpam explore``), never from ``main`` (which tests call in their own
+    process).
     Returns False when it does not exec (also when the exec itself fails: the server then
     starts with the allocator it has).
 
@@ -166,8 +174,8 @@ def process_hooks():
     """This process's fixes to Bokeh and Panel, each idempotent: TCP_NODELAY on the
     websockets (nodelay.py), one log line for a browser that leaves mid-update
     (closed.py; the loop handler only once a loop runs, i.e. from app.py), Bokeh's
-    immutable property defaults computed once (defaults.py) and the /components guard. Applied by :func:`main` and again by app.py, so that
-    ``panel serve app/app.py`` gets them too."""
+    immutable property defaults computed once (defaults.py) and the /components guard. Applied by :func:`main` and again by
+    :func:`session`, so that ``panel serve app/app.py`` gets them too."""
     from .closed import quiet_closed_connections, tolerate_detached_sessions
     from .defaults import cache_stable_defaults
     from .nodelay import apply_nodelay
@@ -179,15 +187,33 @@ def process_hooks():
     guard_component_route()
 
 
-def main(args=None):
+def session():
+    """What the served script runs for each browser session: the process hooks (idempotent),
+    the stylesheets pinned to this server (offline.py), Panel's settings, and one
+    :class:`~rpam_explorer.Explorer` made servable. Bokeh runs the script once per session,
+    so each session gets its own Explorer; nothing mutable lives at module level."""
+    import panel as pn
+
+    from .explorer import Explorer
+    from .offline import pin_local_resources
+
+    process_hooks()  # once per process (idempotent): TCP_NODELAY, closed-socket logging
+    pin_local_resources()  # stylesheets from this server even when sessions open at once
+    pn.extension("filedropper", notifications=False, design="native")  # FilePond (the table upload), from this server
+    pn.config.throttled = False
+    return Explorer().servable(title=TITLE)
+
+
+def main(args=None, *, port=None, address=None, extra=(), prefix="python -m app.serve"):
     """Check the settings, apply :func:`process_hooks` and the garbage-collection policy
     (gcpolicy.py: a choice for the served process, not for tests that serve app.py in their
-    own process) to this process, then run ``panel serve`` in it. A bad setting: one line,
-    exit status 2."""
+    own process) to this process, then run ``panel serve`` in it: ``args`` (an argv), or
+    :func:`argv` of ``port``, ``address`` and ``extra``. A bad setting: one line starting
+    with ``prefix`` (the command's name), exit status 2."""
     try:
-        cmd = argv() if args is None else args
+        cmd = argv(port=port, address=address, extra=extra) if args is None else args
     except ConfigError as exc:
-        print(f"python -m app.serve: {exc}", file=sys.stderr)
+        print(f"{prefix}: {exc}", file=sys.stderr)
         raise SystemExit(2) from None
     from .gcpolicy import enable as gc_policy
 

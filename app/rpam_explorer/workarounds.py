@@ -1,19 +1,80 @@
 """Workarounds for Panel and Bokeh behaviour, per session, in one place.
 
 Each function says in a paragraph what it works around and how we notice when the library
-changes. They touch private attributes of Panel 1.x and Bokeh 3.x, checked on the versions
-of pyproject's ranges that the suite installs (Panel 1.9, Bokeh 3.9): the tests that fail
-when one stops working are named with each. The per-process fixes are elsewhere, one module
-each: TCP_NODELAY on the websocket (nodelay.py), quiet closed connections (closed.py), the
-stylesheets served locally (offline.py), Bokeh's unchanged inline-style rewrites skipped in
-the browser (browser.py).
+changes. They touch private attributes of Panel 1.x and Bokeh 3.x, checked on the locked
+versions (constraints.txt, ``python tools/lock.py``): :data:`CHECKED_ON` lists every
+workaround of this module and of the others with the Panel and Bokeh versions it was
+checked on and the tests that fail when it stops working; tests/test_lock.py fails, naming
+the ones to re-check, when the installed Panel or Bokeh is not the locked one. The
+per-process fixes are elsewhere, one module each: TCP_NODELAY on the websocket (nodelay.py),
+quiet closed connections (closed.py), Bokeh's property defaults computed once (defaults.py),
+the stylesheets served locally (offline.py), Bokeh's unchanged inline-style rewrites skipped
+in the browser (browser.py), Panel's /components route guarded (serving.py).
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import panel as pn
 from panel.io import hold
 from panel.io.state import set_curdoc
+
+
+class Checked(NamedTuple):
+    """One workaround: what it works around, where (``module:name``), the Panel and Bokeh
+    versions its tests passed on, and those tests."""
+
+    what: str
+    where: str
+    panel: str
+    bokeh: str
+    tests: tuple
+
+
+#: Every workaround of Panel or Bokeh behaviour, checked on the locked versions. After a new
+#: lock, run each one's tests on it, then write the lock's versions here.
+CHECKED_ON = (
+    Checked("the JS link registry keeps each closed session alive (panel.links.Callback.registry)",
+            "rpam_explorer.workarounds:drop_links", "1.9.6", "3.9.2",
+            ("tests/test_app_faults.py::test_release_drops_the_link_registry_entries_of_the_session",
+             "tests/test_app_memory.py::test_closed_sessions_release_their_explorer_and_figures")),
+    Checked("the 50 ms debounce and the busy counter of browser changes (Syncable._debounce, _busy__ignore)",
+            "rpam_explorer.workarounds:no_debounce", "1.9.6", "3.9.2",
+            ("tests/test_app.py::test_slider_changes_skip_panels_busy_counter",)),
+    Checked("a change's messages queued behind the websocket's write lock (_change_event, "
+            "_process_bokeh_event, panel.io.document._dispatch_msgs)",
+            "rpam_explorer.workarounds:one_message", "1.9.6", "3.9.2",
+            ("tests/test_app.py::test_every_control_handles_its_browser_changes_and_clicks_held_when_free",
+             "tests/test_app_serve.py::test_a_slider_change_reaches_the_page_as_one_message_with_its_text_box")),
+    Checked("property defaults worked out on every read (bokeh PropertyDescriptor._get_default)",
+            "rpam_explorer.defaults:cache_stable_defaults", "1.9.6", "3.9.2",
+            ("tests/test_app.py::test_cached_bokeh_defaults_serialise_the_same_document",)),
+    Checked("CDN stylesheets while a session's dist_url is unset (Document._template_variables, "
+            "panel.io.resources.RESOURCE_MODE)",
+            "rpam_explorer.offline:pin_local_resources", "1.9.6", "3.9.2",
+            ("tests/browser/test_offline_concurrent.py::test_sessions_opened_together_make_no_external_request",)),
+    Checked("two tracebacks for an update to a closed websocket (holoviz/panel#3341)",
+            "rpam_explorer.closed:quiet_closed_connections", "1.9.6", "3.9.2",
+            ("tests/test_app_faults.py::test_closed_connection_errors_are_one_line_and_others_pass_through",
+             "tests/test_app_faults.py::test_closed_hook_needs_a_loop_and_installs_on_a_running_one")),
+    Checked("assertions on a detached session (bokeh WSHandler.on_close, ProtocolHandler.handle)",
+            "rpam_explorer.closed:tolerate_detached_sessions", "1.9.6", "3.9.2",
+            ("tests/test_app_faults.py::test_on_close_of_a_connection_whose_session_is_gone_drops_it_quietly",
+             "tests/test_app_faults.py::test_a_message_handled_after_its_connection_lost_the_session_is_dropped_quietly",
+             "tests/browser/test_reliability.py::test_a_client_leaving_mid_update_leaves_the_server_serving")),
+    Checked("Nagle's algorithm on the websockets (bokeh WSHandler.open)",
+            "rpam_explorer.nodelay:apply_nodelay", "1.9.6", "3.9.2",
+            ("tests/test_app_serve.py::test_nodelay_hook_is_idempotent_and_wraps_bokehs_handler",
+             "tests/browser/test_browser.py::test_the_server_sets_tcp_nodelay_on_its_websockets")),
+    Checked("unchanged inline style sheets rewritten on every repaint (BokehJS core/dom "
+            "InlineStyleSheet._update)",
+            "rpam_explorer.browser:SAME_TEXT_SKIP", "1.9.6", "3.9.2",
+            ("tests/browser/test_browser.py::test_updates_repaint_without_rebuilding_legends_or_styles",)),
+    Checked("the /components route importing any module a URL names (ComponentResourceHandler.parse_url_path)",
+            "rpam_explorer.serving:guard_component_route", "1.9.6", "3.9.2",
+            ("tests/test_app_serve.py::test_components_route_imports_no_module_named_by_a_client",)),
+)
 
 
 def served():

@@ -1,0 +1,91 @@
+"""The deployment's lock (constraints.txt, made by ``python tools/lock.py``) and the Panel and
+Bokeh versions every workaround was checked on (CHECKED_ON in
+app/rpam_explorer/workarounds.py): the suite runs on the lock (tests/run.sh installs with it),
+and when the installed Panel or Bokeh is not the locked one, or the lock moved on from the
+versions the workarounds were checked on, these tests fail and name what to re-check."""
+
+from __future__ import annotations
+
+import importlib
+import importlib.metadata
+import importlib.util
+import re
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+LOCK = ROOT / "constraints.txt"
+sys.path.insert(0, str(ROOT / "app"))
+pytest.importorskip("panel")
+
+from rpam_explorer.workarounds import CHECKED_ON  # noqa: E402
+
+#: The modules whose workarounds CHECKED_ON must cover.
+WORKAROUND_MODULES = ("workarounds", "defaults", "offline", "closed", "nodelay", "browser")
+
+
+def pins(path=None):
+    """{normalised name: version} of a ``name==version`` constraints file (default: the lock)."""
+    path = Path(path or LOCK)
+    out = {}
+    for line in path.read_text().splitlines():
+        line = line.split("#", 1)[0].strip()
+        if line:
+            name, sep, version = line.partition("==")
+            assert sep and version, f"{path.name}: not a pin: {line!r}"
+            out[re.sub(r"[-_.]+", "-", name).lower()] = version
+    return out
+
+
+def recheck(rows, library, version):
+    return "\n".join(f"  - {c.where}: {c.what}; checked on {library} {getattr(c, library.lower())}, "
+                     f"re-run {', '.join(c.tests)}" for c in rows if getattr(c, library.lower()) != version)
+
+
+def test_the_lock_says_how_it_is_made_and_pins_the_apps_whole_closure():
+    text = LOCK.read_text()
+    assert "python tools/lock.py" in text.split("\n\n")[0]  # the one command, in the header
+    locked = pins()
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    for req in project["dependencies"] + project["optional-dependencies"]["app"]:
+        name = re.sub(r"[-_.]+", "-", re.match(r"[A-Za-z0-9._-]+", req).group(0)).lower()
+        assert name in locked, f"{name} ({req}) is not in constraints.txt: run python tools/lock.py"
+    assert "rpam" not in locked
+    # the library's own ranges stay open: no pin in pyproject
+    assert not any("==" in r for r in project["dependencies"] + project["optional-dependencies"]["app"])
+
+
+@pytest.mark.parametrize("library", ["Panel", "Bokeh"])
+def test_the_installed_version_is_the_locked_one(library):
+    locked = pins()[library.lower()]
+    installed = importlib.metadata.version(library.lower())
+    stale = recheck(CHECKED_ON, library, installed) or f"  (none: all were checked on {library} {installed})"
+    assert installed == locked, (
+        f"{library} {installed} is installed, the lock (constraints.txt) has {library} {locked}: install with "
+        f"pip install -c constraints.txt ... (tests/run.sh does), or lock {installed} (python tools/lock.py) "
+        f"and re-check these workarounds on it:\n{stale}")
+
+
+@pytest.mark.parametrize("library", ["Panel", "Bokeh"])
+def test_every_workaround_was_checked_on_the_locked_version(library):
+    locked = pins()[library.lower()]
+    stale = recheck(CHECKED_ON, library, locked)
+    assert not stale, (f"constraints.txt locks {library} {locked}; these workarounds were checked on another "
+                       f"{library}: re-run their tests on {locked}, then write {locked} in CHECKED_ON "
+                       f"(app/rpam_explorer/workarounds.py):\n{stale}")
+
+
+def test_the_table_names_real_workarounds_and_real_tests():
+    for c in CHECKED_ON:
+        module, _, name = c.where.partition(":")
+        assert hasattr(importlib.import_module(module), name), c.where
+        assert c.tests, c.where
+        for test in c.tests:
+            path, _, func = test.partition("::")
+            assert (ROOT / path).exists(), test
+            assert re.search(rf"^def {re.escape(func)}\(", (ROOT / path).read_text(), re.M), test
+    covered = {c.where.split(":")[0].rsplit(".", 1)[1] for c in CHECKED_ON}
+    assert covered >= set(WORKAROUND_MODULES), set(WORKAROUND_MODULES) - covered
