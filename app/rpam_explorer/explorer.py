@@ -28,6 +28,7 @@ from .curves import CurvesView, preset_caption
 from .data_view import DataView
 from .element_view import ElementView
 from .lockmap_view import LockMapView
+from .notebook import ExplorerTabs
 from .plots import MODEL_ORDER
 from .state import (CURSOR_STEPS, DEFAULT_VALUES, INPUTS, RESET, VIEW_SETTINGS, SessionState,
                     control_of, explore_kwargs, models_of)
@@ -418,7 +419,7 @@ class Explorer(pn.viewable.Viewer):
                             sizing_mode="stretch_width")
             self._lazy_cols[attr] = col
             tabs.append((title, col))
-        self._tabs = pn.Tabs(*tabs, dynamic=False, sizing_mode="stretch_width", css_classes=["rpam-tabs"])
+        self._tabs = ExplorerTabs(*tabs, dynamic=False, sizing_mode="stretch_width", css_classes=["rpam-tabs"])
         self._tabs.param.watch(self._on_tab, "active")
         return self._tabs
 

@@ -175,8 +175,12 @@ def test_the_inline_explorers_phi_slider_changes_the_plotted_data(page, jupyterl
     assert phi == pytest.approx(34.5, abs=1e-9)
     assert np.array_equal(after, rpam.solve("double-shearing", phi=phi).theta_T)
     page.screenshot(path=str(artifacts / "jupyter-explorer.png"), full_page=True)
-    # every script came from the local JupyterLab; the stylesheets of the models Panel makes
-    # after the first render (tabs, messages) name Panel's CDN in a notebook: refused here,
-    # the page works without them (the served explorer pins them locally, offline.py)
-    assert all(u.split("?")[0].endswith(".css") for u in external), [u for u in external if ".css" not in u]
+    # every script and stylesheet came from the local JupyterLab: with PANEL_INLINE=1 the
+    # explorer's document names Panel's Jupyter server extension for its stylesheets
+    # (rpam_explorer/notebook.py), also for the models built after the first render
+    page.get_by_text("Lock map", exact=True).first.click()  # a tab built now, in the kernel
+    wait(page, "the lock map tab built", "() => !!document.querySelector('.jp-OutputArea') && "
+         "Bokeh.documents.some((d) => !!d.get_model_by_name('fig-lockmap'))")
+    page.wait_for_timeout(500)
+    assert not external, external[:5]
     assert not errors, errors[:5]
