@@ -28,7 +28,10 @@ from ._element import (
     stress_state,
 )
 from ._explore import Exploration, band_deviation, depends_on, explore, state_at, t_end_for_rotation
-from ._fit import Comparison, FitResult, Interval, compare, fit
+from ._fit import BASELINE as COMPARE_BASELINE
+from ._fit import COMPARE_MODELS, Comparison, FitResult, Interval, compare, fit
+from ._fit import DEFAULT_FREE as FIT_DEFAULT_FREE
+from ._fit import MODEL_PARAMETERS as FIT_PARAMETERS
 from ._flows import FLOWS, CyclicSimpleShearFlow, Flow, PureShearFlow, RPAMFlow, SimpleShearFlow, TableFlow, read_table
 from ._lockmap import (
     LOCK_WINDOW,
@@ -126,6 +129,10 @@ __all__ = [
     "Measured",
     "fit",
     "compare",
+    "FIT_PARAMETERS",
+    "FIT_DEFAULT_FREE",
+    "COMPARE_MODELS",
+    "COMPARE_BASELINE",
     "FitResult",
     "Comparison",
     "Interval",

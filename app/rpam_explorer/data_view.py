@@ -24,8 +24,6 @@ import param
 from panel.io import hold
 
 import rpam
-# rpam's tables of what each model can fit (in rpam._fit.__all__, not re-exported by rpam)
-from rpam._fit import BASELINE, COMPARE_MODELS, DEFAULT_FREE, MODEL_PARAMETERS
 
 from .flow_controls import safe_name
 from .plots import MODEL_ORDER
@@ -34,6 +32,10 @@ from .uploads import UPLOAD_MAX_BYTES, csv_dropper
 from .workarounds import one_message
 
 log = logging.getLogger(__name__)
+
+#: rpam's tables of what each model can fit, and what rpam.compare fits by default.
+BASELINE, COMPARE_MODELS = rpam.COMPARE_BASELINE, rpam.COMPARE_MODELS
+DEFAULT_FREE, MODEL_PARAMETERS = rpam.FIT_DEFAULT_FREE, rpam.FIT_PARAMETERS
 
 #: The models a fit takes, in the explorer's drawing order (not free-rotating: a band).
 FIT_MODELS = tuple(m for m in MODEL_ORDER if m in MODEL_PARAMETERS)
