@@ -117,6 +117,60 @@ def _rate(flow, p0, p1, c, t, th):
     return c * ((D11 - D22) * np.sin(2.0 * th) - 2.0 * D12 * np.cos(2.0 * th)) - W12
 
 
+# --- the Dormand-Prince 5(4) tableau, shared by the kernels (Dormand & Prince 1980) -------------
+@_jit(inline="always")
+def _dp_y2(y, hh, f1):
+    return y + hh * (f1 / 5.0)
+
+
+@_jit(inline="always")
+def _dp_y3(y, hh, f1, f2):
+    return y + hh * (3.0 / 40.0 * f1 + 9.0 / 40.0 * f2)
+
+
+@_jit(inline="always")
+def _dp_y4(y, hh, f1, f2, f3):
+    return y + hh * (44.0 / 45.0 * f1 - 56.0 / 15.0 * f2 + 32.0 / 9.0 * f3)
+
+
+@_jit(inline="always")
+def _dp_y5(y, hh, f1, f2, f3, f4):
+    return y + hh * (19372.0 / 6561.0 * f1 - 25360.0 / 2187.0 * f2
+                     + 64448.0 / 6561.0 * f3 - 212.0 / 729.0 * f4)
+
+
+@_jit(inline="always")
+def _dp_y6(y, hh, f1, f2, f3, f4, f5):
+    return y + hh * (9017.0 / 3168.0 * f1 - 355.0 / 33.0 * f2 + 46732.0 / 5247.0 * f3
+                     + 49.0 / 176.0 * f4 - 5103.0 / 18656.0 * f5)
+
+
+@_jit(inline="always")
+def _dp_solution(y, hh, f1, f3, f4, f5, f6):
+    """The fifth-order solution at the end of the step."""
+    return y + hh * (35.0 / 384.0 * f1 + 500.0 / 1113.0 * f3 + 125.0 / 192.0 * f4
+                     - 2187.0 / 6784.0 * f5 + 11.0 / 84.0 * f6)
+
+
+@_jit(inline="always")
+def _dp_error(hh, f1, f3, f4, f5, f6, f7):
+    """The local error estimate (fifth minus fourth order)."""
+    return hh * (71.0 / 57600.0 * f1 - 71.0 / 16695.0 * f3 + 71.0 / 1920.0 * f4
+                 - 17253.0 / 339200.0 * f5 + 22.0 / 525.0 * f6 - 1.0 / 40.0 * f7)
+
+
+@_jit(inline="always")
+def _dp_grow(e):
+    """Step factor after an accepted step of scaled error e <= 1."""
+    return 5.0 if e == 0.0 else min(5.0, max(0.2, 0.9 * e ** -0.2))
+
+
+@_jit(inline="always")
+def _dp_shrink(e):
+    """Step factor after a rejected step of scaled error e > 1."""
+    return max(0.2, 0.9 * e ** -0.2)
+
+
 @_jit()
 def dopri5_kernel(flow, p0, p1, coef, theta0, t_out, rtol, atol, max_steps):
     """Dormand-Prince 5(4) with error control, stepping exactly onto every output time.
@@ -155,24 +209,16 @@ def dopri5_kernel(flow, p0, p1, coef, theta0, t_out, rtol, atol, max_steps):
             # move t at all (a span of a few ulps, e.g. t_end = 5e-324, found by the fuzz test)
             landing = h >= room or t + h <= t
             hh = room if landing else h
-            f2 = _rate(flow, p0, p1, c, t + hh * (1.0 / 5.0), y + hh * (f1 / 5.0))
-            f3 = _rate(flow, p0, p1, c, t + hh * (3.0 / 10.0),
-                       y + hh * (3.0 / 40.0 * f1 + 9.0 / 40.0 * f2))
-            f4 = _rate(flow, p0, p1, c, t + hh * (4.0 / 5.0),
-                       y + hh * (44.0 / 45.0 * f1 - 56.0 / 15.0 * f2 + 32.0 / 9.0 * f3))
-            f5 = _rate(flow, p0, p1, c, t + hh * (8.0 / 9.0),
-                       y + hh * (19372.0 / 6561.0 * f1 - 25360.0 / 2187.0 * f2
-                                 + 64448.0 / 6561.0 * f3 - 212.0 / 729.0 * f4))
-            f6 = _rate(flow, p0, p1, c, t + hh,
-                       y + hh * (9017.0 / 3168.0 * f1 - 355.0 / 33.0 * f2 + 46732.0 / 5247.0 * f3
-                                 + 49.0 / 176.0 * f4 - 5103.0 / 18656.0 * f5))
-            y5 = y + hh * (35.0 / 384.0 * f1 + 500.0 / 1113.0 * f3 + 125.0 / 192.0 * f4
-                           - 2187.0 / 6784.0 * f5 + 11.0 / 84.0 * f6)
+            f2 = _rate(flow, p0, p1, c, t + hh * (1.0 / 5.0), _dp_y2(y, hh, f1))
+            f3 = _rate(flow, p0, p1, c, t + hh * (3.0 / 10.0), _dp_y3(y, hh, f1, f2))
+            f4 = _rate(flow, p0, p1, c, t + hh * (4.0 / 5.0), _dp_y4(y, hh, f1, f2, f3))
+            f5 = _rate(flow, p0, p1, c, t + hh * (8.0 / 9.0), _dp_y5(y, hh, f1, f2, f3, f4))
+            f6 = _rate(flow, p0, p1, c, t + hh, _dp_y6(y, hh, f1, f2, f3, f4, f5))
+            y5 = _dp_solution(y, hh, f1, f3, f4, f5, f6)
             t_new = target if landing else t + hh
             f7 = _rate(flow, p0, p1, c, t_new, y5)
             nfev += 6
-            err = hh * (71.0 / 57600.0 * f1 - 71.0 / 16695.0 * f3 + 71.0 / 1920.0 * f4
-                        - 17253.0 / 339200.0 * f5 + 22.0 / 525.0 * f6 - 1.0 / 40.0 * f7)
+            err = _dp_error(hh, f1, f3, f4, f5, f6, f7)
             scale = atol + rtol * max(abs(y), abs(y5))
             e = abs(err) / scale
             if e <= 1.0:
@@ -183,12 +229,11 @@ def dopri5_kernel(flow, p0, p1, coef, theta0, t_out, rtol, atol, max_steps):
                 if landing:
                     out[k, j] = y
                     j += 1
-                fac = 5.0 if e == 0.0 else min(5.0, max(0.2, 0.9 * e ** -0.2))
-                h_next = hh * fac
+                h_next = hh * _dp_grow(e)
                 h = max(h, h_next) if landing else h_next
             else:
                 n_rej += 1
-                h = hh * max(0.2, 0.9 * e ** -0.2)
+                h = hh * _dp_shrink(e)
             steps += 1
             if steps > max_steps:
                 status = -1
@@ -279,25 +324,16 @@ def dopri5_pieces_kernel(seg_t, ra, rb, coef, theta0, t_out, rtol, atol, max_ste
                 room = target - t
                 landing = h >= room or t + h <= t
                 hh = room if landing else h
-                f2 = _piece_rate(seg_t, ra, rb, p, c, t + hh * (1.0 / 5.0), y + hh * (f1 / 5.0))
-                f3 = _piece_rate(seg_t, ra, rb, p, c, t + hh * (3.0 / 10.0),
-                                 y + hh * (3.0 / 40.0 * f1 + 9.0 / 40.0 * f2))
-                f4 = _piece_rate(seg_t, ra, rb, p, c, t + hh * (4.0 / 5.0),
-                                 y + hh * (44.0 / 45.0 * f1 - 56.0 / 15.0 * f2 + 32.0 / 9.0 * f3))
-                f5 = _piece_rate(seg_t, ra, rb, p, c, t + hh * (8.0 / 9.0),
-                                 y + hh * (19372.0 / 6561.0 * f1 - 25360.0 / 2187.0 * f2
-                                           + 64448.0 / 6561.0 * f3 - 212.0 / 729.0 * f4))
-                f6 = _piece_rate(seg_t, ra, rb, p, c, t + hh,
-                                 y + hh * (9017.0 / 3168.0 * f1 - 355.0 / 33.0 * f2
-                                           + 46732.0 / 5247.0 * f3 + 49.0 / 176.0 * f4
-                                           - 5103.0 / 18656.0 * f5))
-                y5 = y + hh * (35.0 / 384.0 * f1 + 500.0 / 1113.0 * f3 + 125.0 / 192.0 * f4
-                               - 2187.0 / 6784.0 * f5 + 11.0 / 84.0 * f6)
+                f2 = _piece_rate(seg_t, ra, rb, p, c, t + hh * (1.0 / 5.0), _dp_y2(y, hh, f1))
+                f3 = _piece_rate(seg_t, ra, rb, p, c, t + hh * (3.0 / 10.0), _dp_y3(y, hh, f1, f2))
+                f4 = _piece_rate(seg_t, ra, rb, p, c, t + hh * (4.0 / 5.0), _dp_y4(y, hh, f1, f2, f3))
+                f5 = _piece_rate(seg_t, ra, rb, p, c, t + hh * (8.0 / 9.0), _dp_y5(y, hh, f1, f2, f3, f4))
+                f6 = _piece_rate(seg_t, ra, rb, p, c, t + hh, _dp_y6(y, hh, f1, f2, f3, f4, f5))
+                y5 = _dp_solution(y, hh, f1, f3, f4, f5, f6)
                 t_new = target if landing else t + hh
                 f7 = _piece_rate(seg_t, ra, rb, p, c, t_new, y5)
                 nfev += 6
-                err = hh * (71.0 / 57600.0 * f1 - 71.0 / 16695.0 * f3 + 71.0 / 1920.0 * f4
-                            - 17253.0 / 339200.0 * f5 + 22.0 / 525.0 * f6 - 1.0 / 40.0 * f7)
+                err = _dp_error(hh, f1, f3, f4, f5, f6, f7)
                 scale = atol + rtol * max(abs(y), abs(y5))
                 e = abs(err) / scale
                 steps += 1
@@ -306,8 +342,7 @@ def dopri5_pieces_kernel(seg_t, ra, rb, coef, theta0, t_out, rtol, atol, max_ste
                     y = y5
                     f1 = f7
                     n_acc += 1
-                    fac = 5.0 if e == 0.0 else min(5.0, max(0.2, 0.9 * e ** -0.2))
-                    h_next = hh * fac
+                    h_next = hh * _dp_grow(e)
                     h = max(h, h_next) if landing else h_next
                     if landing:
                         if target == t_out[j]:
@@ -317,7 +352,7 @@ def dopri5_pieces_kernel(seg_t, ra, rb, coef, theta0, t_out, rtol, atol, max_ste
                             break
                 else:
                     n_rej += 1
-                    h = hh * max(0.2, 0.9 * e ** -0.2)
+                    h = hh * _dp_shrink(e)
                 if steps > max_steps:
                     failed = True
                     break
