@@ -12,23 +12,17 @@ Target (issue 16): the fit of h <= 0.5 s on this machine.
 """
 
 import argparse
-import statistics
-import time
+import sys
+from pathlib import Path
 
 import numpy as np
 
 import rpam
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from euler import median_time  # noqa: E402  (the same timing as the other benchmarks)
+
 MODEL = "revised-double-shearing"
-
-
-def median_time(fn, repeat):
-    ts = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    return statistics.median(ts)
 
 
 def main(argv=None):

@@ -4,11 +4,9 @@ from __future__ import annotations
 
 import sys
 
-from ._cli import fmt_default
+from ._cli_solve import add_flow_arguments
 from ._fit import COMPARE_MODELS, MODEL_PARAMETERS, compare, fit
-from ._flows import FLOWS, SHAPES
-from ._measured import read_measured
-from ._solve import DEFAULTS
+from ._measured import LOADING_KEYWORDS, read_measured
 from ._validate import ParameterError
 
 _PARAMS = ("h", "phi", "theta0", "chi")
@@ -47,19 +45,8 @@ def add_parser(sub):
     p.add_argument("--h", type=float, help="fixed h of revised-double-shearing [-] (default: the file's metadata)")
     p.add_argument("--theta0", type=float, help="fixed theta_T^0 [deg] (default: the file's metadata, else 45)")
     p.add_argument("--chi", type=float, help="fixed angle of dilatancy [deg] (default: the file's metadata, else none)")
-    p.add_argument("--flow", choices=list(FLOWS),
-                   help="flow (default: the file's metadata, else rpam), with its flags as in rpam solve")
-    p.add_argument("--A", type=float, dest="A",
-                   help=f"RPAM rate amplitude [1/s] (default: {fmt_default(DEFAULTS['A'])})")
-    p.add_argument("--omega", type=float,
-                   help=f"RPAM axis rotation rate [rad/s] (default: {fmt_default(DEFAULTS['omega'])})")
-    p.add_argument("--gamma-dot", type=float, dest="gamma_dot", help="simple-shear or cyclic peak rate [1/s]")
-    p.add_argument("--rate", type=float, help="pure-shear principal stretching rate [1/s]")
-    p.add_argument("--angle", type=float, help="pure-shear angle of the major stretching axis [deg]")
-    p.add_argument("--gamma-amplitude", type=float, dest="gamma_amplitude",
-                   help="cyclic-simple-shear strain amplitude [-]")
-    p.add_argument("--shape", choices=list(SHAPES), help="cyclic-simple-shear wave form")
-    p.add_argument("--flow-file", dest="flow_file", metavar="FILE", help="table flow: CSV of L(t)")
+    add_flow_arguments(p, flow_default=None,
+                       flow_help="flow (default: the file's metadata, else rpam), as in rpam solve")
     p.add_argument("--json", action="store_true", help="print the result as JSON instead of text")
     p.add_argument("-o", "--output", metavar="FILE",
                    help="write the CSV of data and fit (with --compare: the ranking table)")
@@ -82,9 +69,7 @@ def _starts(items):
 
 
 def run(args):
-    loading = {k: getattr(args, k) for k in ("flow", "A", "omega", "gamma_dot", "rate", "angle",
-                                              "gamma_amplitude", "shape", "flow_file")
-               if getattr(args, k) is not None}
+    loading = {k: getattr(args, k) for k in LOADING_KEYWORDS if getattr(args, k) is not None}
     fixed = {k: getattr(args, k) for k in _PARAMS if getattr(args, k) is not None}
     data = read_measured(args.data, column=args.column, **loading)
     if args.compare:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 
 from ._cli import fmt_default
-from ._flows import FLOWS, SHAPES
+from ._flows import _FLOW_KEYWORDS, FLOWS, SHAPES
 from ._integrate import METHODS
 from ._models import MODELS
 from ._solve import DEFAULTS, solve
@@ -20,10 +20,6 @@ def add_parser(sub):
         "Angles in degrees.",
     )
     p.add_argument("model", choices=list(MODELS), metavar="MODEL", help="one of: " + ", ".join(MODELS))
-    p.add_argument("--flow", choices=list(FLOWS), default="rpam",
-                   help="flow (default: rpam): rpam (--A, --omega), simple-shear (--gamma-dot), "
-                   "pure-shear (--rate, --angle), cyclic-simple-shear (--gamma-amplitude, --gamma-dot, "
-                   "--shape), table (--flow-file)")
     p.add_argument("--phi", type=float, help="angle of internal friction [deg], 1e-6 <= phi <= 90 "
                    "(required except for coaxial)")
     p.add_argument("--h", type=float, help="revised double-shearing parameter [-], h >= 0 "
@@ -33,6 +29,32 @@ def add_parser(sub):
                    "eps_v (eq 17a; dilation positive) to the CSV (default: none, incompressible)")
     p.add_argument("--theta0", type=float, default=45.0,
                    help="initial stress axis angle theta_T^0 [deg] (default: 45)")
+    add_flow_arguments(p)
+    p.add_argument("--t-end", type=float, dest="t_end", default=20.0, help="duration [s] (default: 20)")
+    p.add_argument("--n-points", type=int, dest="n_points",
+                   help="number of samples (default: 2001; with euler the densest grid "
+                   "of at most 2001 samples on the steps)")
+    p.add_argument("--method", choices=list(METHODS), default="adaptive",
+                   help="adaptive (compiled Dormand-Prince 5(4), rtol=atol=1e-12) or euler (the paper's eq 32) "
+                   "(default: adaptive)")
+    p.add_argument("--dt", type=float, help="Euler step [s] (required with --method euler; paper: 2e-5)")
+    p.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of stdout")
+    p.set_defaults(run=run)
+
+
+
+def flow_arguments(args):
+    """The flow keywords of :func:`rpam.solve` from the flags of :func:`add_flow_arguments`."""
+    return {"flow": args.flow, **{k: getattr(args, k) for k in _FLOW_KEYWORDS}}
+
+
+def add_flow_arguments(p, *, flow_default="rpam", flow_help="flow (default: rpam)"):
+    """The flow flags of ``rpam solve`` (``--flow`` and each flow's parameters), shared by
+    the commands that solve a flow (``rpam fit``; ``rpam animate`` takes solve's actions)."""
+    p.add_argument("--flow", choices=list(FLOWS), default=flow_default,
+                   help=flow_help + ": rpam (--A, --omega), simple-shear (--gamma-dot), "
+                   "pure-shear (--rate, --angle), cyclic-simple-shear (--gamma-amplitude, --gamma-dot, "
+                   "--shape), table (--flow-file)")
     p.add_argument("--A", type=float, dest="A",
                    help=f"RPAM rate amplitude [1/s] (default: {fmt_default(DEFAULTS['A'])})")
     p.add_argument("--omega", type=float,
@@ -53,16 +75,6 @@ def add_parser(sub):
     p.add_argument("--flow-file", dest="flow_file", metavar="FILE",
                    help="table flow: CSV of L(t) with the header t_s,L11_per_s,L12_per_s,L21_per_s,L22_per_s "
                    "[s, 1/s], piecewise linear between rows (required with --flow table)")
-    p.add_argument("--t-end", type=float, dest="t_end", default=20.0, help="duration [s] (default: 20)")
-    p.add_argument("--n-points", type=int, dest="n_points",
-                   help="number of samples (default: 2001; with euler the densest grid "
-                   "of at most 2001 samples on the steps)")
-    p.add_argument("--method", choices=list(METHODS), default="adaptive",
-                   help="adaptive (compiled Dormand-Prince 5(4), rtol=atol=1e-12) or euler (the paper's eq 32) "
-                   "(default: adaptive)")
-    p.add_argument("--dt", type=float, help="Euler step [s] (required with --method euler; paper: 2e-5)")
-    p.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of stdout")
-    p.set_defaults(run=run)
 
 
 def run(args):
@@ -72,20 +84,12 @@ def run(args):
         phi=args.phi,
         h=args.h,
         theta0=args.theta0,
-        A=args.A,
-        omega=args.omega,
         t_end=args.t_end,
         n_points=args.n_points,
         method="adaptive" if explicit and args.method == "adaptive" else args.method,
         dt=args.dt,
-        flow=args.flow,
-        gamma_dot=args.gamma_dot,
         chi=args.chi,
-        rate=args.rate,
-        angle=args.angle,
-        gamma_amplitude=args.gamma_amplitude,
-        shape=args.shape,
-        flow_file=args.flow_file,
+        **flow_arguments(args),
     )
     text = r.to_csv()
     if args.output:

@@ -30,8 +30,6 @@ Sign conventions
 
 from __future__ import annotations
 
-import threading
-from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Mapping, NamedTuple
 
@@ -39,6 +37,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from ._flows import Flow, flow_of_params
+from ._kept import Kept
 from ._validate import ParameterError, in_range
 
 __all__ = [
@@ -62,8 +61,7 @@ SQUARE = (np.array([-0.5, 0.5, 0.5, -0.5, -0.5]), np.array([-0.5, -0.5, 0.5, 0.5
 #: F_KEPT are kept, read-only, so that the element view's frames cost no integration while
 #: only a model's parameter moves (the explorer's sliders).
 F_KEPT = 8
-_F_KEPT: OrderedDict = OrderedDict()
-_F_LOCK = threading.Lock()
+_F_KEPT = Kept(F_KEPT)
 _RTOL, _ATOL = 3e-14, 1e-16  # DOP853: det F = 1 to ~1e-13 over the RPAM field
 
 
@@ -128,11 +126,9 @@ def deformation_gradient(source, t=None):
     key = flow.cache_key() if hasattr(flow, "cache_key") else None
     if key is not None:
         key = (type(flow).__name__, key, t.tobytes())
-        with _F_LOCK:
-            hit = _F_KEPT.get(key)
-            if hit is not None:
-                _F_KEPT.move_to_end(key)
-                return hit
+        hit = _F_KEPT.get(key)
+        if hit is not None:
+            return hit
 
     def rhs(tt, y):
         L11, L12, L21, L22 = velocity_gradient(flow, tt)
@@ -153,10 +149,7 @@ def deformation_gradient(source, t=None):
     for a in out:
         a.setflags(write=False)
     if key is not None:
-        with _F_LOCK:
-            _F_KEPT[key] = out
-            while len(_F_KEPT) > F_KEPT:
-                _F_KEPT.popitem(last=False)
+        _F_KEPT.put(key, out)
     return out
 
 

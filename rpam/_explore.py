@@ -332,12 +332,8 @@ def explore(
     fl, _, flow_p = build_flow(flow_name, defaults=DEFAULTS, isochoric=not dilatant_chi(chi), **flow_kw)
     if flow_name == "rpam":
         A, omega = flow_p["A"], flow_p["omega"]
-    isochoric = True  # a table with a trace is taken by the dilatant models only
-    if dilatant_chi(chi) and flow_name == "table":
-        try:
-            build_flow(flow_name, defaults=DEFAULTS, isochoric=True, **flow_kw)
-        except ParameterError:
-            isochoric = False
+    # a table with a trace is taken by the dilatant models only
+    isochoric = flow_name != "table" or fl.isochoric
     if not isochoric:
         kept = tuple(m for m in models if m in DILATANT_MODELS)
         if models and not kept:
@@ -372,7 +368,8 @@ def explore(
     if method == "adaptive":
         _check_adaptive_work(models, fixed, family, vals, fl, t_end, chi)
 
-    common = {"flow": flow_name, **flow_kw, "t_end": t_end, "n_points": n_points}
+    # every solve of the view gets the flow built above (a table is not read again)
+    common = {"flow": fl, "t_end": t_end, "n_points": n_points}
     curves = {}
     notes = [] if isochoric else [f"{get_model(m).title}: not drawn: the table changes volume "
                                   "(L11 + L22 != 0) and this model is incompressible" for m in skipped]

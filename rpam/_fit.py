@@ -27,7 +27,7 @@ from . import _validate as V
 from ._flows import FLOW_PARAMETERS, build_flow
 from ._measured import LOADING_KEYWORDS, Measured, read_measured
 from ._models import _cosserat_deviation_rad, _shearing_coefficient, get_model
-from ._result import PARAM_COLUMNS, Result, _r, write_text_atomic
+from ._result import PARAM_COLUMNS, Result, _r, csv_text, write_text_atomic
 from ._validate import ParameterError
 
 __all__ = ["fit", "compare", "FitResult", "Comparison", "Interval", "MODEL_PARAMETERS", "DEFAULT_FREE",
@@ -444,26 +444,12 @@ class FitResult:
         str
             The CSV text.
         """
-        return _csv(self.metadata(), self.columns(), path)
+        return csv_text(self.metadata(), self.columns(), path)
 
     def _repr_html_(self):  # pragma: no cover - Jupyter
         import html
 
         return "<pre>" + html.escape(self.summary()) + "</pre>"
-
-
-def _csv(meta, cols, path):
-    buf = io.StringIO()
-    for k, v in meta:
-        buf.write(f"# {k}: {v}\n")
-    buf.write(",".join(cols) + "\n")
-    lists = [[repr(float(x)) for x in np.asarray(v, dtype=float).tolist()] for v in cols.values()]
-    buf.write("\n".join(",".join(row) for row in zip(*lists)))
-    buf.write("\n")
-    text = buf.getvalue()
-    if path is not None:
-        write_text_atomic(path, text)
-    return text
 
 
 @dataclass(frozen=True, eq=False)

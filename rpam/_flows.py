@@ -21,13 +21,12 @@ import hashlib
 import math
 import os
 import stat
-import threading
-from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from . import _validate as V
+from ._kept import Kept
 from ._validate import ParameterError
 
 __all__ = [
@@ -597,6 +596,13 @@ class TableFlow(Flow):
             raise ParameterError("flow", "TableFlow without a file", "a table read by read_table(path)")
         return {"flow": self.name, "flow_file": self.path}
 
+    @property
+    def isochoric(self) -> bool:
+        """True when |L11 + L22| <= TABLE_TRACE_TOL x max|L| at every row (the check of
+        :func:`read_table` with ``isochoric=True``)."""
+        scale = float(np.max(np.abs(self.L)))
+        return bool(np.all(np.abs(self.L[:, 0] + self.L[:, 3]) <= TABLE_TRACE_TOL * scale))
+
     def check_t_end(self, t_end):
         if not t_end <= self.t[-1]:
             raise ParameterError("t_end", t_end, f"t_end <= {float(self.t[-1])!r} s, the last time of "
@@ -614,8 +620,7 @@ def _short(text, n=40):
 #: Tables kept parsed by :func:`read_table`, keyed by name, SHA-256 and the isochoric check
 #: (a view solves every model with the same file: it is read each time, parsed once).
 TABLES_KEPT = 4
-_tables: OrderedDict = OrderedDict()
-_tables_lock = threading.Lock()
+_tables = Kept(TABLES_KEPT)
 
 
 def read_table(path, *, isochoric=True) -> TableFlow:
@@ -668,11 +673,9 @@ def read_table(path, *, isochoric=True) -> TableFlow:
                            f"line {line}: byte {exc.start} is not UTF-8") from None
     sha = hashlib.sha256(data).hexdigest()
     key = (p, sha, bool(isochoric))
-    with _tables_lock:
-        hit = _tables.get(key)
-        if hit is not None:  # the same bytes under the same name: parsed and checked before
-            _tables.move_to_end(key)
-            return hit
+    hit = _tables.get(key)
+    if hit is not None:  # the same bytes under the same name: parsed and checked before
+        return hit
     header = ",".join(TABLE_HEADER)
     rows: list[str] = []
     lines: list[int] = []
@@ -743,12 +746,7 @@ def read_table(path, *, isochoric=True) -> TableFlow:
         if bad.any():
             first(bad, f"|L11 + L22| <= {TABLE_TRACE_TOL:g} x max|L| (isochoric: the models are "
                   f"incompressible)", lambda k: f"L11 + L22 = {float(L[k, 0] + L[k, 3])!r}, max|L| = {scale!r}")
-    fl = TableFlow(t=t, L=L, path=p, sha256=sha)
-    with _tables_lock:
-        _tables[key] = fl
-        while len(_tables) > TABLES_KEPT:
-            _tables.popitem(last=False)
-    return fl
+    return _tables.put(key, TableFlow(t=t, L=L, path=p, sha256=sha))
 
 
 # --- any object with rates(t): the Python flow protocol -------------------------------------
@@ -962,6 +960,13 @@ def build_flow(flow, *, defaults, isochoric=True, **given):
         if passed:
             raise ParameterError(passed[0], given[passed[0]],
                                  "only with a flow name: a flow object has its own parameters")
+        if isinstance(flow, TableFlow) and flow.path is not None and flow.sha256:
+            # a table read_table made (immutable): solved as it is, not read again; one that
+            # must be isochoric and is not is read again, so that the message names its row
+            if isochoric and not flow.isochoric:
+                flow = read_table(flow.path, isochoric=True)
+            p = {**given, "flow_file": flow.path, "flow_file_sha256": flow.sha256}
+            return flow, flow.name, p
         if isinstance(flow, Flow) and flow.compiled:
             kw = flow.solve_kwargs()
             return build_flow(kw.pop("flow"), defaults=defaults, isochoric=isochoric, **kw)

@@ -249,14 +249,21 @@ class Result:
 
     def to_csv(self, path=None) -> str:
         """The CSV text (and, with ``path``, the file written through a temporary name)."""
-        buf = io.StringIO()
-        for k, v in self.metadata():
-            buf.write(f"# {k}: {v}\n")
-        _write_rows(buf, self.columns())
-        text = buf.getvalue()
-        if path is not None:
-            write_text_atomic(path, text)
-        return text
+        return csv_text(self.metadata(), self.columns(), path)
+
+
+def csv_text(meta, cols, path=None):
+    """rpam's CSV: ``# key: value`` lines of ``meta`` (pairs), then the columns ``cols`` (name
+    -> array; masked samples as empty cells, floats as the shortest text that reads back
+    exactly); with ``path``, also written there through a temporary name."""
+    buf = io.StringIO()
+    for k, v in meta:
+        buf.write(f"# {k}: {v}\n")
+    _write_rows(buf, cols)
+    text = buf.getvalue()
+    if path is not None:
+        write_text_atomic(path, text)
+    return text
 
 
 def _write_rows(buf, cols, lead=None):

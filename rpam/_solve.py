@@ -6,14 +6,13 @@ Degrees at this boundary, radians inside.
 from __future__ import annotations
 
 import math
-import threading
-from collections import OrderedDict
 
 import numpy as np
 
 from . import _validate as V
 from ._flows import build_flow, dilatant_chi
 from ._integrate import METHODS, Stats, integrate
+from ._kept import Kept
 from ._models import (COSSERAT_NO_SOLUTION, _cosserat_deviation_rad, _shearing_coefficient,
                       _volumetric_rate_rad, get_model)
 from ._result import BatchResult, Result
@@ -159,8 +158,7 @@ def solve(
 FLOW_SAMPLES_KEPT = 8
 #: Longest time grid whose flow samples are kept [points].
 FLOW_SAMPLES_MAX_POINTS = 20_001
-_samples: OrderedDict = OrderedDict()
-_samples_lock = threading.Lock()
+_samples = Kept(FLOW_SAMPLES_KEPT)
 
 
 def _flow_samples(fl, t):
@@ -176,11 +174,9 @@ def _flow_samples(fl, t):
     key = (type(fl).__name__, flow_key, t.tobytes())
     keep = flow_key is not None and t.size <= FLOW_SAMPLES_MAX_POINTS
     if keep:
-        with _samples_lock:
-            hit = _samples.get(key)
-            if hit is not None:
-                _samples.move_to_end(key)
-                return hit
+        hit = _samples.get(key)
+        if hit is not None:
+            return hit
     Ea, Eb, Da, Db = fl.deviators(t)
     out = (np.degrees(fl.theta_D(t)), np.degrees(fl.theta_E(t)), Ea, Eb, Da, Db,
            *(np.array(r, dtype=float) for r in fl.rates(t)))
@@ -188,10 +184,7 @@ def _flow_samples(fl, t):
         arr.setflags(write=False)
     out = (*out[:6], out[6:])
     if keep:
-        with _samples_lock:
-            _samples[key] = out
-            while len(_samples) > FLOW_SAMPLES_KEPT:
-                _samples.popitem(last=False)
+        _samples.put(key, out)
     return out
 
 

@@ -197,3 +197,29 @@ def test_explore_a_table_that_changes_volume_draws_the_dilatant_models_only(tmp_
         explore(["coaxial"], flow="table", flow_file=str(path), chi=5.0)
     with pytest.raises(ParameterError, match="isochoric"):
         explore(["double-shearing"], flow="table", flow_file=str(path))
+
+
+def test_a_view_of_a_table_reads_the_file_once(tmp_path, monkeypatch):
+    """The view builds the flow once and hands the same table to every model's solve (the
+    file is not read again for each model, nor for the band's bounds)."""
+    import rpam._flows as F
+
+    path = tmp_path / "L.csv"
+    path.write_text("t_s,L11_per_s,L12_per_s,L21_per_s,L22_per_s\n0,0,0.05,0,0\n20,0,0.05,0,0\n")
+    calls = []
+    real = F.read_table
+    monkeypatch.setattr(F, "read_table", lambda *a, **k: calls.append(a) or real(*a, **k))
+    x = explore(["double-shearing", "revised-double-shearing", "coaxial"], flow="table", flow_file=str(path))
+    assert len(calls) == 1 and len(x.curves) == 3 and len(x.bounds) == 1
+    assert x.result("coaxial").params["flow_file_sha256"] == real(path).sha256
+
+
+def test_a_table_with_a_trace_passed_as_an_object_is_refused_by_row(tmp_path):
+    path = tmp_path / "dil.csv"
+    path.write_text("t_s,L11_per_s,L12_per_s,L21_per_s,L22_per_s\n0,0,0.05,0,0\n20,0.002,0.05,0,0\n")
+    fl = rpam.read_table(path, isochoric=False)
+    assert not fl.isochoric and rpam.read_table(tmp_path / "dil.csv", isochoric=False) is fl
+    with pytest.raises(ParameterError, match=r"row 2 \(line 3\)"):
+        rpam.solve("coaxial", flow=fl, t_end=10)
+    r = rpam.solve("double-shearing", phi=35, chi=5, flow=fl, t_end=10)
+    assert r.flow == "table" and r.params["flow_file_sha256"] == fl.sha256

@@ -78,3 +78,17 @@ def test_a_view_of_the_explorer_solves_the_flow_once():
                       "free-rotating"])
     arrays = {id(r.theta_D) for rows in x.curves.values() for r in rows}
     assert len(arrays) == 1 and len(_solve._samples) == 1
+
+
+def test_kept_holds_the_last_few_by_exact_key():
+    """rpam._kept.Kept, the store of the flow samples, F(t) and parsed tables: the least
+    recently used goes first, and a hit makes an entry the most recent."""
+    from rpam._kept import Kept
+
+    k = Kept(2)
+    a, b, c = object(), object(), object()
+    k.put("a", a)
+    k.put("b", b)
+    assert k.get("a") is a  # a is now the most recent
+    k.put("c", c)
+    assert k.get("b") is None and k.get("a") is a and k.get("c") is c and len(k) == 2
