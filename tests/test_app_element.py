@@ -144,3 +144,17 @@ def test_make_gif_renders_in_a_worker_process_with_progress(ex, tmp_path):
         assert maker.future.result() == maker.data
     finally:
         gif.shutdown()
+
+
+def test_the_stress_circle_and_coulomb_lines_are_rpams(ex):
+    """The yield circle is rpam.stress_state's (centre and radius over p) and each Coulomb
+    line runs from the origin through the point rpam.coulomb_points gives."""
+    ex.state.phi = 27.5
+    f = ex.element.figures
+    st = rpam.stress_state(0.0, 27.5)
+    assert f.src_s_circle.data["x"] == [float(st.centre)] and f.src_s_circle.data["r"] == [float(st.radius)]
+    d = f.src_coulomb.data
+    for k, (n, t) in enumerate(rpam.coulomb_points(27.5)):
+        assert d["x0"][k] == 0.0 and d["y0"][k] == 0.0
+        assert d["y1"][k] * n == pytest.approx(d["x1"][k] * t, rel=1e-12)  # through (n, t)
+        assert d["x1"][k] > float(st.centre + st.radius)  # drawn out past the circle

@@ -27,7 +27,7 @@ import rpam
 
 from .flow_controls import safe_name
 from .plots import MODEL_ORDER
-from .state import FLOW_LABELS, FLOW_SETTINGS
+from .state import FLOW_LABELS, FLOW_SETTINGS, flow_settings
 from .uploads import UPLOAD_MAX_BYTES, csv_dropper
 from .workarounds import one_message
 
@@ -130,6 +130,11 @@ class DataView:
     """The data tab of one session: its upload, the last good data and fit, and the
     explorer's figures the points are drawn on."""
 
+    @classmethod
+    def for_explorer(cls, explorer):
+        """The view of ``explorer``'s session, drawing its points on the explorer's figures."""
+        return cls(explorer.state, explorer.figures)
+
     def __init__(self, state, figures):
         self.state = state
         self.figures = figures
@@ -178,9 +183,7 @@ class DataView:
     # --- the upload -------------------------------------------------------------------------
     def explorer_loading(self):
         """The explorer's flow settings as rpam's loading keywords."""
-        s = self.state
-        kw = {k: (getattr(s, k) or None) if k == "flow_file" else getattr(s, k) for k in FLOW_SETTINGS.get(s.flow, ())}
-        return {"flow": s.flow, **kw}
+        return flow_settings(self.state.current())
 
     def receive(self, name, data):
         """Read the upload ``data`` (bytes) with rpam and draw its points. Returns the

@@ -323,6 +323,17 @@ class ElementView(param.Parameterized):
         one_message(self.gif.button)
         self.param.watch(lambda e: self.update(self._view), "pick")
 
+    @classmethod
+    def for_explorer(cls, explorer):
+        """The view of ``explorer``'s session, showing its last solve at its cursor; the
+        explorer's time cursor moves the element's too (in the browser: the element's own
+        cursor and play button go nowhere else)."""
+        view = cls(explorer.state)
+        view.start_at(explorer.state.cursor)
+        view.update(explorer.view, explorer.state.cursor)
+        explorer.controls.widgets["cursor"].jslink(view.figures.slider, value="value")
+        return view
+
     def start_at(self, cursor):
         """The element's cursor at the explorer's (once, when the view is built: later the
         browser alone moves it)."""
@@ -366,12 +377,17 @@ class ElementView(param.Parameterized):
             data = {name: flat[k * width + o: k * width + o + w].copy() for name, o, w in spec[key]}
             data.update(static.get(key, {}))
             src.data = data
-        sinp = float(np.sin(np.radians(fr.phi)))
-        f.src_s_circle.data = {"x": [1.0], "y": [0.0], "r": [sinp]}
-        top = 1.0 + sinp + 0.2
-        tanp = float(np.tan(np.radians(fr.phi))) if fr.phi < 89.999 else 1e6
-        f.src_coulomb.data = {"x0": [0.0, 0.0], "y0": [0.0, 0.0], "x1": [top, top],
-                              "y1": [top * tanp, -top * tanp]}
+        # the stress circle at yield and the Coulomb lines through the points where it
+        # touches them (rpam.stress_state, rpam.coulomb_points), drawn out to past the circle
+        st0 = rpam.stress_state(0.0, fr.phi)
+        c0, r0 = float(st0.centre), float(st0.radius)
+        f.src_s_circle.data = {"x": [c0], "y": [0.0], "r": [r0]}
+        top = c0 + r0 + 0.2
+        ends = [(n / np.hypot(n, t), t / np.hypot(n, t)) for n, t in rpam.coulomb_points(fr.phi)]
+        reach = [top / max(u, 1e-6) for u, _ in ends]
+        f.src_coulomb.data = {"x0": [0.0, 0.0], "y0": [0.0, 0.0],
+                              "x1": [u * k for (u, _), k in zip(ends, reach)],
+                              "y1": [v * k for (_, v), k in zip(ends, reach)]}
         f.texts.data = {"info": frame_texts(fr, pick)}
         f.show_frame.args = dict(f.show_frame.args, width=width,
                                  targets=[[keys[key], spec[key]] for key in keys])

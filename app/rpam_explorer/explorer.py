@@ -342,15 +342,10 @@ class Explorer(pn.viewable.Viewer):
         view = getattr(self, attr)
         if view is None:
             cls = {a: c for _, a, c in LAZY_TABS}[attr]
-            # the data view draws its points on the explorer's figures
-            view = cls(self.state, self.figures) if attr == "data" else cls(self.state)
+            # a view that needs more of the explorer than the state wires itself to it
+            make = getattr(cls, "for_explorer", None)
+            view = make(self) if make is not None else cls(self.state)
             setattr(self, attr, view)
-            if attr == "element":
-                view.start_at(self.state.cursor)
-                view.update(self._view, self.state.cursor)
-                # the explorer's time cursor moves the element's too (in the browser; the
-                # element's own cursor and play button go nowhere else)
-                self.controls.widgets["cursor"].jslink(view.figures.slider, value="value")
             col = self._lazy_cols.get(attr)
             if col is not None:
                 col.objects = [view.panel()]

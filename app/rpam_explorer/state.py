@@ -133,17 +133,22 @@ def explore_kwargs(s):
         raise rpam.ParameterError("flow_file", None, "a table of L(t) uploaded under the flow (a CSV "
                                   "with the header t_s,L11_per_s,L12_per_s,L21_per_s,L22_per_s); "
                                   "a link cannot carry the file")
-    flow_kw = {k: (s[k] or None) if k == "flow_file" else s[k] for k in FLOW_SETTINGS.get(flow, ())}
-    if flow == "rpam":
-        flow_kw = {}
+    # A and omega are always passed (explore uses them for the RPAM field only)
+    flow_kw = {k: v for k, v in flow_settings(s).items() if k not in ("A", "omega")}
     return dict(
-        phi=s["phi"], h=s["h"], theta0=s["theta0"], A=s["A"], omega=s["omega"],
-        flow=flow, **flow_kw,
+        phi=s["phi"], h=s["h"], theta0=s["theta0"], A=s["A"], omega=s["omega"], **flow_kw,
         t_end=s["t_end"], rotation=s["rotation"] if s["duration"] == "rotation" else None,
         method=s["method"], dt=s["dt"] if s["method"] == "euler" else None,
         family=fam, values=vals, window=(s["window_lo"], s["window_hi"]),
         chi=s["chi"] if s["chi"] else None,  # 0: the incompressible models, as before
     )
+
+
+def flow_settings(s):
+    """The flow of settings ``s`` and its own settings, as rpam's flow keywords
+    (``{"flow": "pure-shear", "rate": ..., "angle": ...}``; an empty table name as None)."""
+    flow = s["flow"]
+    return {"flow": flow, **{k: (s[k] or None) if k == "flow_file" else s[k] for k in FLOW_SETTINGS.get(flow, ())}}
 
 
 def models_of(s):
