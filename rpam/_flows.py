@@ -598,7 +598,7 @@ class TableFlow(Flow):
 
     @property
     def isochoric(self) -> bool:
-        """True when |L11 + L22| <= TABLE_TRACE_TOL x max|L| at every row (the check of
+        """True when ``|L11 + L22| <= TABLE_TRACE_TOL x max|L|`` at every row (the check of
         :func:`read_table` with ``isochoric=True``)."""
         scale = float(np.max(np.abs(self.L)))
         return bool(np.all(np.abs(self.L[:, 0] + self.L[:, 3]) <= TABLE_TRACE_TOL * scale))
