@@ -424,10 +424,11 @@ def test_every_control_handles_its_browser_changes_and_clicks_held_when_free(ex)
 #: Bokeh models of a freshly opened session's document (the explorer tab; the other tabs
 #: are built when first shown). Measured 366 after issue 13's cuts (462 before), 342 with one
 #: filter shared by the renderers' views, 355 with the tour button, the chi box, the flow
-#: selector and the Data tab, 340 with the message panes made when first needed: each model
-#: costs the server about a millisecond to make and serialise (docs/deployment.md), so a
-#: change that adds many should say why and raise this.
-MODEL_BUDGET = 345
+#: selector and the Data tab, 340 with the message panes made when first needed, 320 with
+#: one ticker, formatter, label policy and scale for the six axes: each model costs the
+#: server about a millisecond to make and serialise (docs/deployment.md), so a change that
+#: adds many should say why and raise this.
+MODEL_BUDGET = 325
 
 
 def _opened():
@@ -443,6 +444,29 @@ def test_a_fresh_session_stays_within_its_model_budget():
     ex, doc = _opened()
     n = len(list(doc.models))
     assert 200 < n <= MODEL_BUDGET, f"{n} Bokeh models in a fresh session (budget {MODEL_BUDGET})"
+
+
+def test_the_six_axes_share_their_stateless_models_and_keep_their_labels():
+    """plots.Figures._axes: each figure has one linear x axis below and one y axis left,
+    labelled with units, each with its grid line, as figure() makes them; the six axes share
+    one ticker, formatter and label policy, the figures one scale (none holds state)."""
+    from bokeh.models import Grid, LinearAxis
+
+    ex, doc = _opened()
+    f = ex.figures
+    axes = []
+    for fig, x, y in ((f.strain, "E_α [-],  D_α [1/s]", "E_β [-],  D_β [1/s]"),
+                      (f.theta, "θ_D [°]", "θ_T [°]"), (f.dev, "t [s]", "i [°]")):
+        assert [type(a) for a in fig.below if isinstance(a, LinearAxis)] == [LinearAxis]
+        assert [type(a) for a in fig.left] == [LinearAxis]
+        assert (fig.xaxis[0].axis_label, fig.yaxis[0].axis_label) == (x, y)
+        grids = [g for g in fig.center if isinstance(g, Grid)]
+        assert [(g.dimension, g.axis) for g in grids] == [(0, fig.xaxis[0]), (1, fig.yaxis[0])]
+        assert fig.x_scale is fig.y_scale is f.strain.x_scale
+        axes += [fig.xaxis[0], fig.yaxis[0]]
+    for prop in ("ticker", "formatter", "major_label_policy"):
+        assert len({id(getattr(a, prop)) for a in axes}) == 1, prop
+    assert {type(m).__name__ for m in doc.models}.isdisjoint({"LogAxis", "DatetimeAxis"})
 
 
 def test_hidden_tabs_are_built_when_first_shown():

@@ -62,6 +62,16 @@ def test_argv_serves_the_app_with_liveness_and_origins(monkeypatch):
     assert origins == ["example.org:8080", "other.net"]
 
 
+def test_argv_builds_each_session_where_its_websocket_connects(clean_env):
+    """--reuse-sessions: a page is rendered from a kept session and the session is built
+    when its websocket connects (serving.REUSE_SESSIONS), so that with RPAM_NUM_PROCS > 1 a
+    session is not built twice (once by the process that served the page, again by the one
+    its websocket reached)."""
+    assert serving.REUSE_SESSIONS and "--reuse-sessions" in serving.argv()
+    clean_env.setenv("RPAM_NUM_PROCS", "2")
+    assert "--reuse-sessions" in serving.argv()
+
+
 def test_argv_honours_num_procs_and_reaps_sessions(clean_env):
     assert option(serving.argv(), "--num-procs") == "1"
     assert option(serving.argv(), "--port") == "5006"
@@ -458,6 +468,28 @@ def _wsclient():
     return mod
 
 
+def _run_in_thread(coro_fn, timeout):
+    """``asyncio.run(coro_fn())`` in a thread of its own (in the whole suite the main thread
+    holds pytest-playwright's loop); its value, or its exception raised here."""
+    import asyncio
+    import threading
+
+    box = {}
+
+    def in_thread():
+        try:
+            box["value"] = asyncio.run(coro_fn())
+        except BaseException as exc:  # reported below, in the test's thread
+            box["error"] = exc
+
+    t = threading.Thread(target=in_thread)
+    t.start()
+    t.join(timeout)
+    if "error" in box:
+        raise box["error"]
+    return box["value"]
+
+
 @pytest.mark.server
 def test_a_slider_change_reaches_the_page_as_one_message_with_its_text_box(server):
     """A φ slider change sent over the Bokeh protocol, as the page sends it: the server's
@@ -494,23 +526,7 @@ def test_a_slider_change_reaches_the_page_as_one_message_with_its_text_box(serve
         finally:
             await s.close()
 
-    # in a thread of its own: in the whole suite the main thread holds pytest-playwright's loop
-    import threading
-
-    box = {}
-
-    def in_thread():
-        try:
-            box["value"] = asyncio.run(run())
-        except BaseException as exc:  # reported below, in the test's thread
-            box["error"] = exc
-
-    t = threading.Thread(target=in_thread)
-    t.start()
-    t.join(120)
-    if "error" in box:
-        raise box["error"]
-    for phi, patches in box["value"]:
+    for phi, patches in _run_in_thread(run, 120):
         assert len(patches) == 2, [[(e["kind"], e.get("attr")) for e in p] for p in patches]
         first = patches[0]
         assert any(e["kind"] == "ColumnDataChanged" for e in first)
@@ -518,3 +534,65 @@ def test_a_slider_change_reaches_the_page_as_one_message_with_its_text_box(serve
             {k: e.get(k) for k in ("kind", "attr", "new")} for e in first], "the text box is not in it"
         assert not any(e["kind"] == "ColumnDataChanged" for e in patches[1])
         assert any(e.get("attr") == "search" for e in patches[1])  # the link, with the readouts
+
+
+def _token_session_id(html):
+    """The session id inside the page's token (a JWT; its payload is base64 JSON)."""
+    import base64
+
+    token = re.search(r'"token":"([^"]+)"', html).group(1)
+    payload = token.split(".")[0]
+    return json.loads(base64.urlsafe_b64decode(payload + "=" * (-len(payload) % 4)))["session_id"]
+
+
+@pytest.mark.server
+def test_each_page_gets_a_session_of_its_own_built_from_its_link(server):
+    """With --reuse-sessions every page still gets its own session: three pages (two links
+    with settings, one without) carry three session ids, and the session each websocket
+    builds has that page's settings and models of its own; a change in one session reaches
+    only that one."""
+    import asyncio
+
+    wsclient = _wsclient()
+    links = ("?phi=20&h=3", "?phi=42.5", "")
+
+    async def run():
+        out, sessions = [], []
+        for q in links:
+            status, _, body = raw_get(server.port, "/" + q, timeout=120)
+            assert status == 200
+            html = body.decode()
+            s = wsclient.Session(server.url, timeout=30.0)
+            doc = await s.connect(html)
+            sessions.append(s)
+            phi = [d["attributes"]["value"] for d in wsclient._walk(doc)
+                   if d.get("type") == "object" and d.get("id") == s.slider]
+            out.append((_token_session_id(html), phi, s.source))
+        try:
+            await asyncio.sleep(0.5)
+            for s in sessions:  # what the pages' opening sends is not this test's
+                while True:
+                    try:
+                        await asyncio.wait_for(s._read(), 0.3)
+                    except asyncio.TimeoutError:
+                        break
+            changed = await sessions[0].change(27.25)
+            others = []
+            for s in sessions[1:]:
+                try:
+                    others.append((await asyncio.wait_for(s._read(), 1.0))[0]["msgtype"])
+                except asyncio.TimeoutError:
+                    pass
+            return out, changed, others
+        finally:
+            for s in sessions:
+                await s.close()
+
+    out, changed, others = _run_in_thread(run, 180)
+    ids, phis, sources = zip(*out)
+    assert len(set(ids)) == 3, ids
+    assert [p for (p,) in phis] == [20.0, 42.5, 35.0]
+    assert len(set(sources)) == 3, sources  # each session's own models
+    assert changed == changed and changed > 0  # the changed session got its new data
+    assert others == [], others  # and no other session got anything
+    assert log_is_clean(server.log()), server.log()

@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 from bokeh.core.properties import value
-from bokeh.models import (AllIndices, ColumnDataSource, CustomJS, HoverTool, Legend, LegendItem, Line,
-                          MultiLine, Patches, Scatter, Span, Title, UnionRenderers, VStrip)
+from bokeh.models import (AllIndices, AllLabels, BasicTicker, BasicTickFormatter, ColumnDataSource, CustomJS,
+                          Grid, HoverTool, Legend, LegendItem, Line, LinearAxis, LinearScale, MultiLine,
+                          Patches, Scatter, Span, Title, UnionRenderers, VStrip)
 from bokeh.palettes import Blues256, Greens256, Oranges256, Purples256, linear_palette
 from bokeh.plotting import figure
 
@@ -297,12 +298,16 @@ class Figures:
         # otherwise carry a model of its own)
         self._policy = UnionRenderers()
         tools = "pan,wheel_zoom,box_zoom,reset,save"
+        # the axes are added by _axes, with one ticker, formatter, label policy and scale for
+        # all six of them (see _axes)
         common = dict(tools=tools, sizing_mode="stretch_width", height=380,
-                      output_backend="canvas", toolbar_location="above")
+                      output_backend="canvas", toolbar_location="above",
+                      x_axis_type=None, y_axis_type=None)
+        self._ticker, self._formatter = BasicTicker(), BasicTickFormatter()
+        self._label_policy, self._scale = AllLabels(), LinearScale()
         # --- strain path ---
-        self.strain = figure(title=strain_title("rpam"), match_aspect=True,
-                             x_axis_label="E_α [-],  D_α [1/s]", y_axis_label="E_β [-],  D_β [1/s]",
-                             **common)
+        self.strain = figure(title=strain_title("rpam"), match_aspect=True, **common)
+        self._axes(self.strain, "E_α [-],  D_α [1/s]", "E_β [-],  D_β [1/s]")
         self.src_E = self._cds({"x": [], "y": []}, name="strain-E")
         self.src_D = self._cds({"x": [], "y": []}, name="strain-D")
         self.src_strain_now = self._cds({"x": [], "y": [], "color": [], "label": []},
@@ -318,12 +323,12 @@ class Figures:
         ], location="top_right"))
 
         # --- theta_T against theta_D ---
-        self.theta = figure(title="θ_T against θ_D", x_axis_label="θ_D [°]", name="fig-theta", css_classes=["rpam-plot-theta"],
-                            y_axis_label="θ_T [°]", **common)
+        self.theta = figure(title="θ_T against θ_D", name="fig-theta", css_classes=["rpam-plot-theta"],
+                            **common)
+        self._axes(self.theta, "θ_D [°]", "θ_T [°]")
         # --- i against t or theta_D ---
-        self.dev = figure(title="Deviation i = θ_D − θ_T", x_axis_label=X_AXES["t"],
-                          css_classes=["rpam-plot-i"],
-                          y_axis_label="i [°]", **common)
+        self.dev = figure(title="Deviation i = θ_D − θ_T", css_classes=["rpam-plot-i"], **common)
+        self._axes(self.dev, X_AXES["t"], "i [°]")
         self.src_bounds = self._cds(_empty_lines(), name="i-bounds")
         # where a model has no real solution: shaded strips, named in the legend
         self.src_none_theta = self._cds({"x0": [], "x1": []}, name="theta-no-solution")
@@ -396,6 +401,20 @@ class Figures:
         # the measured points (the data tab): no Bokeh model until data is first shown
         self.src_theta_data = self.src_i_data = None
         self._measured = None
+
+    def _axes(self, fig, x_label, y_label):
+        """A linear x axis below and y axis left of ``fig``, with their grid lines, as
+        ``figure()`` makes them, but all six axes of the session share one ticker, one tick
+        formatter, one label policy and one scale: none of them holds state of its own
+        (BokehJS computes ticks and labels per call and clones the scale for each frame), and
+        each would otherwise be a model of its own, made, walked and sent per session
+        (20 fewer of ~340)."""
+        fig.x_scale = fig.y_scale = self._scale
+        for dim, place, label in ((0, "below", x_label), (1, "left", y_label)):
+            axis = LinearAxis(axis_label=label, ticker=self._ticker, formatter=self._formatter,
+                              major_label_policy=self._label_policy)
+            fig.add_layout(Grid(dimension=dim, axis=axis), "center")
+            fig.add_layout(axis, place)
 
     def _share_filter(self):
         """One "all indices" filter for every renderer's view (each view is its own, see

@@ -37,9 +37,18 @@ APP = Path(__file__).resolve().with_name("app.py")
 TITLE = "rpam explorer"
 #: Liveness endpoint (``--liveness``): answers 200 while the server is up.
 LIVENESS = "liveness"
-#: Sessions: every 5 s, drop those with no open websocket for 15 s (a closed tab, or a page
-#: loaded by something that runs no script). A page whose websocket comes later still works:
-#: Bokeh makes the session again when it connects.
+#: Why ``--reuse-sessions``: without it the GET of the page builds the session (runs the app)
+#: and the page's websocket must then reach the process that built it. With several
+#: processes (RPAM_NUM_PROCS) they share one listening socket, so the websocket often reached
+#: the other process, which built the session a second time: 0.75-1.0 s of server time per
+#: session with 2 processes against 0.42-0.53 s with one (benchmarks/opening.py). With it,
+#: Panel renders each page from one kept session of the process (the session of its first
+#: page, kept for the life of the process: ~6 MB); a page holds no document, only its roots'
+#: places and the token of a new session, whose payload carries the request's query
+#: arguments. The session is built once, where its websocket connects, from those
+#: arguments, and a page fetched by something that runs no script builds nothing.
+REUSE_SESSIONS = True
+#: Sessions: every 5 s, drop those with no open websocket for 15 s (a closed tab).
 CHECK_UNUSED_MS = 5000
 UNUSED_LIFETIME_MS = 15000
 
@@ -103,7 +112,7 @@ def argv(port=None, address=None, allow_origin=None, extra=()):
         "--num-procs", str(num_procs),
         "--check-unused-sessions", str(CHECK_UNUSED_MS),
         "--unused-session-lifetime", str(UNUSED_LIFETIME_MS),
-    ]
+    ] + (["--reuse-sessions"] if REUSE_SESSIONS else [])
     return cmd + list(extra)
 
 
@@ -224,6 +233,10 @@ def main(args=None, *, port=None, address=None, extra=(), prefix="python -m app.
     # open a session, measured with py-spy under benchmarks/opening.py); the explorer's
     # document is checked once in the test suite instead (tests/test_app.py), with no issue
     os.environ.setdefault("BOKEH_VALIDATE_DOC", "false")
+    # Bokeh checks the signature of every callback registered with on_change (inspect.signature,
+    # ~400 per session, ~6 % of opening one under cProfile); Panel's callbacks are the same
+    # few functions every time, and the test suite runs with the check on
+    os.environ.setdefault("BOKEH_PERFORM_ERROR_DIAGNOSTICS", "false")
     from panel.command import main as panel_main
 
     sys.argv = cmd
