@@ -143,8 +143,16 @@ def test_main_applies_the_nodelay_hook_before_serving(monkeypatch):
 
     monkeypatch.setattr(panel.command, "main", fake_main)
     monkeypatch.setattr(sys, "argv", list(sys.argv))
+    # what main sets for the served process is taken back after this test (setenv records
+    # the variable's absence; delenv then leaves it unset for main), so that the rest of the
+    # suite keeps Bokeh's checks on
+    served_only = ("BOKEH_VALIDATE_DOC", "BOKEH_PERFORM_ERROR_DIAGNOSTICS", "BOKEH_RESOURCES")
+    for name in served_only:
+        monkeypatch.setenv(name, "")
+        monkeypatch.delenv(name)
     assert serving.main(serving.argv(port=5999)) == 0
     assert seen["nodelay"] and seen["argv"][:2] == ["panel", "serve"]
+    assert [os.environ.get(n) for n in served_only] == ["false", "false", "server"]
 
 
 GLIBC_LINUX = sys.platform.startswith("linux") and __import__("platform").libc_ver()[0] == "glibc"
