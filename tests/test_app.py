@@ -221,6 +221,32 @@ def test_slider_changes_skip_panels_busy_counter(ex):
         pn.state.param.unwatch(pn.state.param.watchers["busy"]["value"][-1])
 
 
+def test_a_slider_value_off_its_step_by_round_off_is_put_on_it(ex):
+    """workarounds.slider_on_step: the values the page's slider sent after one keyboard step
+    (measured in Chromium: φ 35 -> 34.49999999999999, θ_T⁰ 45 -> 44.49999999999997) reach the
+    state, the solve, the text box and the link as 34.5 and 44.5; a value off the grid by
+    more than round-off, and any value typed in the box, is kept as it is."""
+    from rpam_explorer.workarounds import decimals, on_step
+
+    assert [decimals(x) for x in (0.05, 0.5, 90.0, 1e-05, -90.0, 2.5e-3)] == [2, 1, 0, 5, 0, 4]
+    assert on_step(34.49999999999999, 0.5, 0.5) == 34.5
+    assert on_step(44.49999999999997, -90.0, 0.5) == 44.5
+    assert on_step(1.9500000000000002, 0.0, 0.05) == 1.95
+    assert on_step(34.3, 0.5, 0.5) == 34.3 and on_step(7.0, 0.5, 0.5) == 7.0
+    assert on_step(None, 0.5, 0.5) is None and on_step(3.25, 0.0, 0) == 3.25
+    sent = {"phi": (34.49999999999999, 34.5), "theta0": (44.49999999999997, 44.5),
+            "h": (1.9500000000000002, 1.95)}
+    for name, (raw, shown) in sent.items():
+        ex.controls.widgets[name]._slider._process_events({"value": raw})
+        assert getattr(ex.state, name) == shown, name
+        assert ex.controls.widgets[name]._value_edit.value == shown, name
+    assert ex.view.params["phi"] == 34.5 and ex.view.params["theta0"] == 44.5
+    assert "&phi=34.5&" in query.write(ex.settings()) and "&theta0=44.5&" in query.write(ex.settings())
+    assert "34.5" in ex.csv_text() and "34.49999" not in ex.csv_text()
+    ex.controls.widgets["phi"]._value_edit._process_events({"value": 34.49999999999999})
+    assert ex.state.phi == 34.49999999999999  # typed: the user's value
+
+
 def test_time_cursor_moves_the_markers(ex):
     ex.state.cursor = 50
     t = ex.view.params["t_end"] * 50 / 200

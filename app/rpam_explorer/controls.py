@@ -15,7 +15,7 @@ import panel as pn
 from .flow_controls import FLOW_CONTROLS, FlowControls
 from .messages import Messages, message_pane
 from .state import CONTROLS, CURSOR_STEPS
-from .workarounds import no_debounce, one_message
+from .workarounds import no_debounce, one_message, slider_on_step
 
 #: How the boxes of A and omega show their value (numbro format: 4 decimals).
 SHOWN_FORMAT = "0.0000"
@@ -45,6 +45,7 @@ class Controls:
         for name in SLIDERS:
             w[name] = W.EditableFloatSlider.from_param(p[name], css_classes=[f"rpam-{name}"], **sl)
             no_debounce(w[name])
+            slider_on_step(w[name])
         for name in NUMBERS:
             # A and omega as a person writes them (the exact value stays in the link and CSV)
             fmt = dict(format=SHOWN_FORMAT) if name in ("A", "omega") else {}

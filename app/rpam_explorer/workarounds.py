@@ -71,6 +71,11 @@ CHECKED_ON = (
             "InlineStyleSheet._update)",
             "rpam_explorer.browser:SAME_TEXT_SKIP", "1.9.6", "3.9.2",
             ("tests/browser/test_browser.py::test_updates_repaint_without_rebuilding_legends_or_styles",)),
+    Checked("a slider's value worked out from the handle's position, off its step by round-off "
+            "(Widget._process_property_change)",
+            "rpam_explorer.workarounds:slider_on_step", "1.9.6", "3.9.2",
+            ("tests/test_app.py::test_a_slider_value_off_its_step_by_round_off_is_put_on_it",
+             "tests/browser/test_browser.py::test_slider_move_changes_the_plotted_data")),
     Checked("the /components route importing any module a URL names (ComponentResourceHandler.parse_url_path)",
             "rpam_explorer.serving:guard_component_route", "1.9.6", "3.9.2",
             ("tests/test_app_serve.py::test_components_route_imports_no_module_named_by_a_client",)),
@@ -125,6 +130,53 @@ def no_debounce(widget):
     for w in parts(widget):
         w._debounce = 0
         w._busy__ignore = [*type(w)._busy__ignore, "value", "value_throttled"]
+
+
+def decimals(x):
+    """Decimal places of ``x`` as written (0.05 -> 2, 0.5 -> 1, 90.0 -> 0, 1e-05 -> 5)."""
+    text = repr(float(x))
+    if "e" in text:
+        mantissa, exp = text.split("e")
+        return max(0, decimals(float(mantissa)) - int(exp))
+    digits = text.split(".")[1].rstrip("0")
+    return len(digits)
+
+
+def on_step(value, start, step):
+    """``value`` moved onto the slider's grid ``start + n * step``, written with the
+    grid's decimals (34.49999999999999 -> 34.5, 1.9500000000000002 -> 1.95); a value off
+    the grid by more than round-off (1e-9 of a step) is returned as it is."""
+    if value is None or not step:
+        return value
+    n = round((value - start) / step)
+    snapped = round(start + n * step, max(decimals(start), decimals(step)))
+    return snapped if abs(snapped - value) <= 1e-9 * abs(step) else value
+
+
+def slider_on_step(widget):
+    """The values an EditableFloatSlider's slider sends from the browser, moved onto its
+    step grid (:func:`on_step`).
+
+    The page's slider (noUiSlider in BokehJS) works a value out from the handle's position
+    in per cent of the range: one keyboard step of φ from 35 (0.5 to 90 by 0.5) sent
+    34.49999999999999, and θ_T⁰ 44.49999999999997, which the solve then used and the text
+    box, the link and the CSV showed. Panel hands the browser's value to the widget in
+    ``_process_property_change`` (private, Panel 1.x); here it is wrapped per instance on the
+    slider part, so the text box, where a user types any value, is left alone. If a later
+    Panel drops the method, values pass as before."""
+    s = getattr(widget, "_slider", None)
+    handle = getattr(s, "_process_property_change", None)
+    if handle is None:
+        return
+
+    def process(msg):
+        msg = handle(msg)
+        for key in ("value", "value_throttled"):
+            if isinstance(msg.get(key), float):
+                msg[key] = on_step(msg[key], s.start, s.step)
+        return msg
+
+    s._process_property_change = process
 
 
 def parts(widget):

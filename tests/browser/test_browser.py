@@ -36,8 +36,10 @@ def test_slider_move_changes_the_plotted_data(page, server, artifacts):
     # the link is written once the page is up: wait for one that holds phi, and not 35
     page.wait_for_function("() => location.search.includes('phi=') && !location.search.includes('phi=35.0')")
     phi = float(url_params(page)["phi"])
-    assert phi == pytest.approx(34.5, abs=1e-9)
-    assert widget_value(page, "rpam-phi") == pytest.approx(phi, abs=1e-9)
+    # on the slider's step exactly (the page's slider sent 34.49999999999999: slider_on_step)
+    assert url_params(page)["phi"] == "34.5" and phi == 34.5
+    assert page.locator(".rpam-phi input").first.input_value() == "34.5"
+    assert widget_value(page, "rpam-phi") == phi
     after = ys(page, "theta-double-shearing")
     assert np.array_equal(after, rpam.solve("double-shearing", phi=phi).theta_T)
     # the three plots read the same solve
