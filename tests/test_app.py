@@ -562,6 +562,65 @@ def test_cached_bokeh_defaults_serialise_the_same_document():
         defaults.cache_stable_defaults()
 
 
+def test_bokehs_theme_and_override_lookups_answer_as_bokehs_own():
+    """defaults.py: HasProps.themed_values read from the instance's dict, each class's
+    overridden defaults merged once and handed out read-only, and whether a property's
+    default is made per instance answered once per (property, class), give what Bokeh's own
+    methods give: for every Bokeh and Panel model class (every property of each that can be
+    made without arguments), and for a model with a theme applied, one whose theme is taken
+    away, and one never themed."""
+    import types
+    import warnings
+
+    from bokeh.core.has_props import HasProps
+    from bokeh.core.property.descriptors import PropertyDescriptor
+    from bokeh.models import Slider
+    from bokeh.themes import Theme
+
+    from rpam_explorer import defaults
+
+    assert defaults.cache_stable_defaults()
+    original = defaults._originals["_overridden_defaults"]
+    classes = list(HasProps.model_class_reverse_map.values())
+    assert len(classes) > 300
+    for cls in classes:
+        merged = cls._overridden_defaults()
+        assert isinstance(merged, types.MappingProxyType) and dict(merged) == original(cls), cls
+        assert cls._overridden_defaults() is merged  # merged once
+    with pytest.raises(TypeError):
+        merged["x"] = 1  # read-only: nothing a session could change is shared
+    unstable = defaults._originals["has_unstable_default"]
+    answered = 0
+    for cls in classes:  # whether a default is made afresh per instance: per (property, class)
+        try:
+            with warnings.catch_warnings():  # deprecated models say so when made
+                warnings.simplefilter("ignore")
+                obj = cls()
+        except Exception:  # a class that needs arguments (or is abstract) is not made
+            continue
+        for name in cls.properties(_with_props=True):
+            desc = cls.lookup(name)
+            if not isinstance(desc, PropertyDescriptor):  # an alias asks the property it names
+                continue
+            assert desc.has_unstable_default(obj) == bool(unstable(desc, obj)), (cls, name)
+            answered += 1
+    assert answered > 5000
+    themed = defaults._originals["themed_values"]
+    plain, s = Slider(start=0, end=1, value=0.5), Slider(start=0, end=1, value=0.5)
+    Theme(json={"attrs": {"Slider": {"bar_color": "#123456"}}}).apply_to_model(s)
+    assert s.themed_values() == themed(s) == {"bar_color": "#123456"} and s.bar_color == "#123456"
+    assert plain.themed_values() is None and themed(plain) is None
+    s.apply_theme({})  # taken away
+    assert s.themed_values() is None and themed(s) is None and s.bar_color == plain.bar_color
+    defaults.uninstall()
+    try:
+        assert HasProps.themed_values is themed and HasProps.__dict__["_overridden_defaults"].__func__ is original
+        assert dict(Slider._overridden_defaults()) == original(Slider)
+        assert PropertyDescriptor.has_unstable_default is unstable
+    finally:
+        defaults.cache_stable_defaults()
+
+
 def test_pi_multiples_are_shown_beside_A_and_omega(ex):
     from rpam_explorer.controls import pi_multiple
 

@@ -16,6 +16,20 @@ sessions is therefore only immutable values Bokeh would have computed identicall
 defaults, themed values and every value a session sets go through Bokeh's own code as
 before. tests/test_app.py checks that a document serialises to the same JSON with and
 without it, and that no cached value is mutable.
+
+Two lookups that every such read makes are made cheaper with it, each with Bokeh's result:
+``HasProps.themed_values`` read ``getattr(self, "__themed_values__", None)``, which for the
+many models no theme touches goes through ``HasProps.__getattr__`` and an AttributeError
+(about 30 000 times per session): it now reads the instance's ``__dict__``, where
+``apply_theme`` puts the value (anything else goes through Bokeh's own method); and
+``HasProps._overridden_defaults``, a class's overridden defaults merged over its MRO on
+each call (about 4 000 times per session), is merged once per class and handed out
+read-only (a ``MappingProxyType``; Bokeh's one caller only reads it); and
+``PropertyDescriptor.has_unstable_default``, whether a property's default is made afresh
+for each instance, which depends on the property and the class only (its default, and the
+class's overrides) and was worked out for every property of every model made (about
+12 000 times per session), is answered once per (property, class). Classes set their
+overrides when they are made, before any instance reads them.
 """
 
 from __future__ import annotations
@@ -23,6 +37,7 @@ from __future__ import annotations
 _IMMUTABLE = (type(None), bool, int, float, str)
 _MISSING = object()
 _cache: dict = {}
+_originals: dict = {}
 
 
 def _immutable(value):
@@ -55,7 +70,47 @@ def cache_stable_defaults():
     _get_default._rpam_cached = True
     _get_default._rpam_original = original
     PropertyDescriptor._get_default = _get_default
+    _cache_lookups()
     return True
+
+
+def _cache_lookups():
+    from types import MappingProxyType
+
+    from bokeh.core.has_props import HasProps
+    from bokeh.core.property.descriptors import PropertyDescriptor
+
+    themed, overridden = HasProps.themed_values, HasProps.__dict__["_overridden_defaults"].__func__
+    unstable = PropertyDescriptor.has_unstable_default
+    _originals.update(themed_values=themed, _overridden_defaults=overridden,
+                      has_unstable_default=unstable)
+
+    def themed_values(self):
+        try:
+            return self.__dict__.get("__themed_values__")
+        except AttributeError:  # no instance dict: Bokeh's own lookup
+            return themed(self)
+
+    merged = {}
+
+    def _overridden_defaults(cls):
+        value = merged.get(cls)
+        if value is None:
+            value = merged[cls] = MappingProxyType(overridden(cls))
+        return value
+
+    answers = {}
+
+    def has_unstable_default(self, obj):
+        key = (self, obj.__class__)
+        value = answers.get(key)
+        if value is None:
+            value = answers[key] = bool(unstable(self, obj))
+        return value
+
+    HasProps.themed_values = themed_values
+    HasProps._overridden_defaults = classmethod(_overridden_defaults)
+    PropertyDescriptor.has_unstable_default = has_unstable_default
 
 
 def uninstall():
@@ -66,6 +121,14 @@ def uninstall():
     if original is not None:
         PropertyDescriptor._get_default = original
     _cache.clear()
+    from bokeh.core.has_props import HasProps
+
+    if "themed_values" in _originals:
+        HasProps.themed_values = _originals.pop("themed_values")
+    if "_overridden_defaults" in _originals:
+        HasProps._overridden_defaults = classmethod(_originals.pop("_overridden_defaults"))
+    if "has_unstable_default" in _originals:
+        PropertyDescriptor.has_unstable_default = _originals.pop("has_unstable_default")
 
 
 def cached_values():
