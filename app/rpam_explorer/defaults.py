@@ -17,11 +17,12 @@ defaults, themed values and every value a session sets go through Bokeh's own co
 before. tests/test_app.py checks that a document serialises to the same JSON with and
 without it, and that no cached value is mutable.
 
-Two lookups that every such read makes are made cheaper with it, each with Bokeh's result:
+Three lookups that making and reading models does are answered once as well, each with
+Bokeh's result:
 ``HasProps.themed_values`` read ``getattr(self, "__themed_values__", None)``, which for the
 many models no theme touches goes through ``HasProps.__getattr__`` and an AttributeError
 (about 30 000 times per session): it now reads the instance's ``__dict__``, where
-``apply_theme`` puts the value (anything else goes through Bokeh's own method); and
+``apply_theme`` puts the value (anything else goes through Bokeh's own method);
 ``HasProps._overridden_defaults``, a class's overridden defaults merged over its MRO on
 each call (about 4 000 times per session), is merged once per class and handed out
 read-only (a ``MappingProxyType``; Bokeh's one caller only reads it); and
@@ -114,7 +115,7 @@ def _cache_lookups():
 
 
 def uninstall():
-    """Bokeh's own ``_get_default`` back (for the test that compares the two)."""
+    """Bokeh's own ``_get_default`` and lookups back (for the tests that compare them)."""
     from bokeh.core.property.descriptors import PropertyDescriptor
 
     original = getattr(PropertyDescriptor._get_default, "_rpam_original", None)
