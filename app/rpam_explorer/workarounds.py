@@ -48,7 +48,8 @@ CHECKED_ON = (
             ("tests/test_app.py::test_every_control_handles_its_browser_changes_and_clicks_held_when_free",
              "tests/test_app_serve.py::test_a_slider_change_reaches_the_page_as_one_message_with_its_text_box")),
     Checked("property defaults worked out on every read (bokeh PropertyDescriptor._get_default, "
-            "HasProps.themed_values, HasProps._overridden_defaults)",
+            "HasProps.themed_values, HasProps._overridden_defaults, "
+            "PropertyDescriptor.has_unstable_default)",
             "rpam_explorer.defaults:cache_stable_defaults", "1.9.6", "3.9.2",
             ("tests/test_app.py::test_cached_bokeh_defaults_serialise_the_same_document",
              "tests/test_app.py::test_bokehs_theme_and_override_lookups_answer_as_bokehs_own")),
