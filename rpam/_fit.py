@@ -27,7 +27,7 @@ from . import _validate as V
 from ._flows import FLOW_PARAMETERS, build_flow
 from ._measured import LOADING_KEYWORDS, Measured, read_measured
 from ._models import _cosserat_deviation_rad, _shearing_coefficient, get_model
-from ._result import PARAM_COLUMNS, Result, _r, csv_text, write_text_atomic
+from ._result import PARAM_COLUMNS, Result, _r, csv_text, read_only, write_text_atomic
 from ._validate import ParameterError
 
 __all__ = ["fit", "compare", "FitResult", "Comparison", "Interval", "MODEL_PARAMETERS", "DEFAULT_FREE",
@@ -189,14 +189,6 @@ def _json_num(x):
     return x
 
 
-def _frozen(a):
-    if a is None:
-        return None
-    a = np.array(a)
-    a.setflags(write=False)
-    return a
-
-
 @dataclass(frozen=True, eq=False)
 class FitResult:
     """One model fitted to a measured series.
@@ -305,10 +297,10 @@ class FitResult:
 
     def __post_init__(self):
         for name in ("fitted", "residuals", "valid"):
-            object.__setattr__(self, name, _frozen(getattr(self, name)))
+            object.__setattr__(self, name, read_only(getattr(self, name)))
         for name in ("estimates", "stderr", "intervals", "parameters", "fixed", "loading"):
             object.__setattr__(self, name, MappingProxyType(dict(getattr(self, name))))
-        prof = {k: (_frozen(x), _frozen(s)) for k, (x, s) in dict(self.profiles).items()}
+        prof = {k: (read_only(x), read_only(s)) for k, (x, s) in dict(self.profiles).items()}
         object.__setattr__(self, "profiles", MappingProxyType(prof))
 
     # --- conveniences -------------------------------------------------------------------

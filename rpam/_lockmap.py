@@ -22,6 +22,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import _validate as V
+from ._result import read_only
 from ._validate import ParameterError
 
 __all__ = [
@@ -470,12 +471,6 @@ def h_for_mean_i(i_target, *, phi, A=None, omega=None, theta0=45.0, window=LOCK_
 
 
 # --- the map -----------------------------------------------------------------------------------
-def _ro(x):
-    x = np.array(x)
-    x.setflags(write=False)
-    return x
-
-
 @dataclass(frozen=True, eq=False)
 class LockMap:
     """Rotation number and mean deviation over a grid of (a, b).
@@ -645,10 +640,11 @@ def _lock_map_cached(a_range, b_range, n, theta0, window):
                                         _BASE_MEAN, _tol_u(MAP_MEAN_TOL))
     a_c = K.boundary_kernel(b, _BASE_RHO, _SCAN, 1e-10)
     return LockMap(
-        a=_ro(a), b=_ro(b), rho=_ro(rho), rho_err=_ro(err),
-        mean_i=_ro(np.degrees(0.25 * math.pi - 0.5 * mu)), mean_i_err=_ro(np.degrees(0.5 * mu_err)),
-        locked=_ro(rho == 0.0),
-        a_c=_ro(a_c), theta0=theta0, window=window,
+        a=read_only(a), b=read_only(b), rho=read_only(rho), rho_err=read_only(err),
+        mean_i=read_only(np.degrees(0.25 * math.pi - 0.5 * mu)),
+        mean_i_err=read_only(np.degrees(0.5 * mu_err)),
+        locked=read_only(rho == 0.0),
+        a_c=read_only(a_c), theta0=theta0, window=window,
     )
 
 

@@ -55,6 +55,15 @@ def csv_header(band: bool) -> tuple[str, ...]:
     return _COMMON + (_BAND if band else _SINGLE)
 
 
+def read_only(a):
+    """A read-only copy of ``a`` (its dtype kept; None stays None)."""
+    if a is None:
+        return None
+    a = np.array(a)
+    a.setflags(write=False)
+    return a
+
+
 def _frozen(a):
     if a is None:
         return None

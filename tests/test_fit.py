@@ -264,20 +264,23 @@ def test_fit_refuses_bad_arguments_with_one_line(clean):
 
 
 # --- reading measured data ---------------------------------------------------------------------
-def test_rpam_solve_output_with_noise_fits_back(tmp_path):
-    r = rpam.solve(REVISED, phi=35, h=2, A=0.1, n_points=201)
-    y = np.asarray(r.theta_T) + np.random.default_rng(11).normal(0, 1, 201)
-    text = r.to_csv()
-    head, body = text.split("t_s,", 1)
+def noisy_csv(r, seed, sigma=1.0):
+    """``r.to_csv()`` (metadata and all) with N(0, sigma) deg noise added to theta_T_deg."""
+    y = np.asarray(r.theta_T) + np.random.default_rng(seed).normal(0, sigma, r.t.size)
+    head, body = r.to_csv().split("\nt_s,", 1)
     rows = body.splitlines()
-    cols = ("t_s," + rows[0]).split(",")
-    j = cols.index("theta_T_deg")
-    out = [rows[0]]
+    j = ("t_s," + rows[0]).split(",").index("theta_T_deg")
+    out = []
     for k, row in enumerate(rows[1:]):
         f = row.split(",")
         f[j] = repr(float(y[k]))
         out.append(",".join(f))
-    noisy_text = head + "t_s," + "\n".join(out) + "\n"
+    return head + "\nt_s," + rows[0] + "\n" + "\n".join(out) + "\n"
+
+
+def test_rpam_solve_output_with_noise_fits_back(tmp_path):
+    r = rpam.solve(REVISED, phi=35, h=2, A=0.1, n_points=201)
+    noisy_text = noisy_csv(r, 11)
     m = read_measured(noisy_text)
     assert m.loading["flow"] == "rpam" and m.loading["A"] == 0.1 and m.settings["phi"] == 35.0
     assert m.n == 201 and m.kind == "theta_T" and m.sigma is None
@@ -377,19 +380,7 @@ def test_binary_huge_and_missing_files(tmp_path):
 def run_csv(tmp_path_factory):
     """An `rpam solve` output (phi = 35, h = 2, 201 points) with sigma = 1 deg noise added."""
     p = tmp_path_factory.mktemp("fit") / "run.csv"
-    r = rpam.solve(REVISED, phi=35, h=2, n_points=201)
-    y = np.asarray(r.theta_T) + np.random.default_rng(0).normal(0, 1, 201)
-    text = r.to_csv()
-    head, body = text.split("\nt_s,", 1)
-    rows = body.splitlines()
-    names = ("t_s," + rows[0]).split(",")
-    j = names.index("theta_T_deg")
-    out = []
-    for k, row in enumerate(rows[1:]):
-        f = row.split(",")
-        f[j] = repr(float(y[k]))
-        out.append(",".join(f))
-    p.write_text(head + "\nt_s," + rows[0] + "\n" + "\n".join(out) + "\n")
+    p.write_text(noisy_csv(rpam.solve(REVISED, phi=35, h=2, n_points=201), 0))
     return p
 
 
