@@ -621,6 +621,110 @@ def test_bokehs_theme_and_override_lookups_answer_as_bokehs_own():
         defaults.cache_stable_defaults()
 
 
+def _normal(value):
+    """A property value with its models as their class names (ids differ between runs)."""
+    from bokeh.core.has_props import HasProps
+
+    if isinstance(value, HasProps):
+        return ("model", type(value).__name__)
+    if isinstance(value, dict):
+        return ("dict", sorted((repr(k), _normal(v)) for k, v in value.items()))
+    if isinstance(value, (list, tuple, set)):
+        items = [_normal(v) for v in value]
+        return (type(value).__name__, sorted(items, key=repr) if isinstance(value, set) else items)
+    return ("value", repr(value))
+
+
+def _models_made(cls):
+    import warnings
+
+    try:
+        with warnings.catch_warnings():  # deprecated models say so when made
+            warnings.simplefilter("ignore")
+            return cls()
+    except Exception:  # a class that needs arguments (or is abstract) is not made
+        return None
+
+
+def _what_bokeh_sees(classes):
+    """For each class that can be made without arguments, made fresh: what it serialises
+    (include_defaults False and True, and with unset properties), every property's value,
+    which models a walk finds, and what it serialises after one of its empty containers (its
+    tags) is changed in place. A required property left unset: Bokeh's refusal, as text."""
+    import warnings
+
+    from bokeh.core.property.descriptors import UnsetValueError
+    from bokeh.model import Model
+    from bokeh.model.util import collect_models
+
+    def attempt(fn):
+        try:
+            return fn()
+        except UnsetValueError as exc:
+            return ("unset", str(exc).split(".", 1)[-1])  # (the model's id differs)
+
+    def seen(obj):
+        sent = obj.properties_with_values
+        got = [attempt(lambda: sorted(sent(include_defaults=False, include_undefined=True))),
+               attempt(lambda: _normal(sent(include_defaults=False))),
+               attempt(lambda: sorted(type(m).__name__ for m in collect_models(obj)))
+               if isinstance(obj, Model) else None]
+        got += [(k, attempt(lambda: _normal(getattr(obj, k)))) for k in sorted(obj.properties())]
+        if "tags" in obj.properties():
+            obj.tags.append("x")
+            got.append(attempt(lambda: _normal(sent(include_defaults=False))))
+        got.append(attempt(lambda: _normal(sent(include_defaults=True))))
+        return got
+
+    result = {}
+    for cls in classes:
+        obj = _models_made(cls)
+        if obj is not None:
+            with warnings.catch_warnings():  # deprecated properties say so when read
+                warnings.simplefilter("ignore")
+                result[cls] = seen(obj)
+    return result
+
+
+def test_empty_container_defaults_made_when_read_serialise_and_walk_as_bokehs_own():
+    """defaults.py makes an empty list, dict or set default when it is first read, serialises
+    only the properties that are set (or made per instance, themed or required), and a walk
+    skips the empty containers not yet made: for every Bokeh and Panel model class, made
+    fresh, what it serialises (with and without defaults), every property's value, which
+    models a walk finds, and a change in place of an empty container are what Bokeh's own
+    code gives; a required property left unset is refused as by Bokeh; and uninstalling
+    gives Bokeh's methods back."""
+    import bokeh.model.util as model_util
+    from bokeh.core.has_props import HasProps
+    from bokeh.models import GlyphRenderer
+
+    from rpam_explorer import defaults
+
+    classes = list(HasProps.model_class_reverse_map.values())
+    defaults.uninstall()
+    try:
+        bokeh_init = HasProps.__init__
+        bokeh_query = HasProps.query_properties_with_values
+        bokeh_walk = model_util.visit_immediate_value_references
+        plain = _what_bokeh_sees(classes)
+        assert defaults.cache_stable_defaults()
+        assert HasProps.__init__ is not bokeh_init
+        assert model_util.visit_immediate_value_references is not bokeh_walk
+        ours = _what_bokeh_sees(classes)
+        assert len(plain) > 250 and ours.keys() == plain.keys()
+        refused = plain[GlyphRenderer][1]  # a renderer with no glyph nor source: refused
+        assert refused[0] == "unset" and ours[GlyphRenderer][1] == refused
+        for cls in plain:
+            assert ours[cls] == plain[cls], cls
+        lazy = [name for cls in plain for name in defaults._plans.get(cls, ((), ()))[1]]
+        assert len(lazy) > 1000 and "tags" in lazy and "css_classes" in lazy  # the containers left for later
+        defaults.uninstall()
+        assert HasProps.__init__ is bokeh_init and HasProps.query_properties_with_values is bokeh_query
+        assert model_util.visit_immediate_value_references is bokeh_walk
+    finally:
+        defaults.cache_stable_defaults()
+
+
 def test_pi_multiples_are_shown_beside_A_and_omega(ex):
     from rpam_explorer.controls import pi_multiple
 

@@ -31,6 +31,23 @@ for each instance, which depends on the property and the class only (its default
 class's overrides) and was worked out for every property of every model made (about
 12 000 times per session), is answered once per (property, class). Classes set their
 overrides when they are made, before any instance reads them.
+
+And an empty list, dict or set default is made when it is first read, not when its model
+is made (:func:`_lazy_empty_containers`). Bokeh's ``HasProps.__init__`` makes every default
+that is made afresh per instance at once (``tags``, ``css_classes``, ``stylesheets``, the
+event-callback dicts, ``renderers`` and the like: about 20 per model); serialising a model
+(``query_properties_with_values`` with ``include_defaults=False``) then read every one of
+its properties, defaults included, only to leave out those not set; and each walk over a
+document's models read every property that may hold a model, the empty containers included.
+Such a container, unchanged, is never serialised (Bokeh leaves out unchanged container
+defaults) and holds no model, so: ``__init__`` still makes at once every other per-instance
+default (a model such as a plot's toolbar, a ``Seq`` that is serialised, a default made by a
+function), and an empty container the first time it is read, as Bokeh makes any default it
+reads; serialising reads only the properties that are set, per-instance, themed or required
+(a required property that is unset still raises as before); and a walk skips a property whose
+default is such a container and which is neither set, made, nor themed. What a property
+holds when read, what is serialised and which models a walk finds are Bokeh's: the tests
+compare them with Bokeh's own code for every model class and for a session's document.
 """
 
 from __future__ import annotations
@@ -72,6 +89,7 @@ def cache_stable_defaults():
     _get_default._rpam_original = original
     PropertyDescriptor._get_default = _get_default
     _cache_lookups()
+    _lazy_empty_containers()
     return True
 
 
@@ -114,6 +132,123 @@ def _cache_lookups():
     PropertyDescriptor.has_unstable_default = has_unstable_default
 
 
+_plans: dict = {}
+
+
+def _plan(cls, obj):
+    """What ``cls``'s models make at once and what they may leave for later (per class):
+    ``(eager, lazy, required)``: the (name, descriptor) pairs of the per-instance defaults
+    made when a model is made, in Bokeh's order; the names whose default is an empty
+    container that is never serialised unchanged; and the names with no default."""
+    plan = _plans.get(cls)
+    if plan is not None:
+        return plan
+    from bokeh.core.property.descriptors import PropertyDescriptor
+    from bokeh.core.property.singletons import Undefined
+    from bokeh.core.property.wrappers import PropertyValueContainer
+
+    eager, lazy, required = [], set(), set()
+    overrides = cls._overridden_defaults()
+    for name in cls.properties(_with_props=True):
+        desc = cls.lookup(name)
+        raw = _MISSING
+        if isinstance(desc, PropertyDescriptor):
+            raw = overrides[name] if name in overrides else desc.property._default
+            if raw is Undefined:
+                required.add(name)
+        if not desc.has_unstable_default(obj):
+            continue
+        # exactly Bokeh's plain descriptor (not a data spec's, nor an alias): an empty
+        # list, dict or set that Bokeh wraps in a container (and so leaves out unchanged)
+        if (type(desc) is PropertyDescriptor and type(raw) in (list, dict, set) and not raw
+                and isinstance(desc.property.themed_default(cls, name, None), PropertyValueContainer)):
+            lazy.add(name)
+            continue
+        eager.append((name, desc))
+    plan = _plans[cls] = (tuple(eager), frozenset(lazy), frozenset(required))
+    return plan
+
+
+def _lazy_empty_containers():
+    """Empty container defaults made when first read (see the module's docstring)."""
+    import bokeh.model.util as model_util
+    from bokeh.core.has_props import HasProps
+    from bokeh.core.property.descriptors import UnsetValueError
+    from bokeh.core.property.singletons import Intrinsic, Undefined
+    from bokeh.core.property.wrappers import PropertyValueContainer
+
+    if "HasProps.__init__" in _originals:
+        return
+    init = HasProps.__init__
+    query = HasProps.query_properties_with_values
+    visit_refs = model_util.visit_immediate_value_references
+    visit_value = model_util.visit_value_and_its_immediate_references
+
+    def __init__(self, **properties):  # Bokeh's, but for the lazy containers
+        super(HasProps, self).__init__()
+        self._property_values = {}
+        self._unstable_default_values = {}
+        self._unstable_themed_values = {}
+        for name, value in properties.items():
+            if value is Undefined or value is Intrinsic:
+                continue
+            setattr(self, name, value)
+        for name, desc in _plan(self.__class__, self)[0]:
+            if name not in properties:
+                desc._get(self)  # this fills-in `_unstable_*_values`
+        self._initialized = True
+
+    def query_properties_with_values(self, query_fn, *, include_defaults=True, include_undefined=False):
+        if include_defaults:
+            return query(self, query_fn, include_defaults=True, include_undefined=include_undefined)
+        # Bokeh's loop, which read every property before leaving out those not selected
+        selected = set(self._property_values) | set(self._unstable_default_values)
+        themed_values = self.themed_values()
+        themed_keys = set(themed_values) if themed_values is not None else set()
+        selected |= themed_keys
+        required = _plan(self.__class__, self)[2]
+        result = {}
+        for key in self.properties(_with_props=True):
+            if key not in selected and key not in required:
+                continue
+            descriptor = self.lookup(key)
+            if not query_fn(descriptor):
+                continue
+            try:
+                value = descriptor.get_value(self)
+            except UnsetValueError:
+                if include_undefined:
+                    value = Undefined
+                else:
+                    raise
+            else:
+                if key not in selected:
+                    continue
+                if key not in themed_keys:
+                    if isinstance(value, PropertyValueContainer) and key in self._unstable_default_values:
+                        continue
+            result[key] = value
+        return result
+
+    def visit_immediate_value_references(value, visitor):
+        if isinstance(value, HasProps):
+            lazy = _plan(value.__class__, value)[1]
+            made, per_instance = value._property_values, value._unstable_default_values
+            themed = value.themed_values() or ()
+            for attr in value.properties_with_refs():
+                if attr in lazy and attr not in made and attr not in per_instance and attr not in themed:
+                    continue  # an empty container not made yet: no model in it
+                visit_value(getattr(value, attr), visitor)
+        else:
+            visit_value(value, visitor)
+
+    _originals.update({"HasProps.__init__": init, "query_properties_with_values": query,
+                       "visit_immediate_value_references": visit_refs})
+    HasProps.__init__ = __init__
+    HasProps.query_properties_with_values = query_properties_with_values
+    model_util.visit_immediate_value_references = visit_immediate_value_references
+
+
 def uninstall():
     """Bokeh's own ``_get_default`` and lookups back (for the tests that compare them)."""
     from bokeh.core.property.descriptors import PropertyDescriptor
@@ -130,6 +265,13 @@ def uninstall():
         HasProps._overridden_defaults = classmethod(_originals.pop("_overridden_defaults"))
     if "has_unstable_default" in _originals:
         PropertyDescriptor.has_unstable_default = _originals.pop("has_unstable_default")
+    if "HasProps.__init__" in _originals:
+        import bokeh.model.util as model_util
+
+        HasProps.__init__ = _originals.pop("HasProps.__init__")
+        HasProps.query_properties_with_values = _originals.pop("query_properties_with_values")
+        model_util.visit_immediate_value_references = _originals.pop("visit_immediate_value_references")
+    _plans.clear()
 
 
 def cached_values():
