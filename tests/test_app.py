@@ -38,6 +38,45 @@ def test_defaults_are_the_papers_section_4(ex):
     assert set(ex.view.curves) == set(MODEL_ORDER)
 
 
+def _arrays_of(view):
+    """Every array of an rpam.Exploration (its curves, flow and bounds)."""
+    import dataclasses
+
+    results = [view.flow, *(r for batch in view.curves.values() for r in batch)]
+    results += list(view.bounds) if view.bounds else []
+    for r in results:
+        for f in dataclasses.fields(r):
+            a = getattr(r, f.name)
+            if isinstance(a, np.ndarray):
+                yield a
+
+
+def test_sessions_opened_with_the_defaults_share_one_read_only_solve():
+    """The Exploration of the default settings is solved once per process and handed to
+    every session that opens with them; it cannot be changed (frozen, read-only mappings and
+    arrays, the masks too), and other settings are solved per session."""
+    import dataclasses
+
+    a, b = Explorer(), Explorer()
+    assert a.view is b.view and a.view.params["phi"] == 35.0
+    arrays = list(_arrays_of(a.view))
+    assert len(arrays) > 40 and not any(x.flags.writeable for x in arrays)
+    assert not any(np.ma.getmaskarray(x).flags.writeable for x in arrays if np.ma.isMaskedArray(x))
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        a.view.notes = ("x",)
+    with pytest.raises(TypeError):
+        a.view.curves["double-shearing"] = None
+    with pytest.raises(ValueError):
+        a.view.curves["double-shearing"][0].theta_T[0] = 1.0
+    shared = a.view
+    a.state.phi = 30.0  # a session's own solve; the other keeps the shared one
+    assert a.view is not shared and a.view.params["phi"] == 30.0 and b.view is shared
+    a.state.phi = 35.0  # back to the defaults: the shared one again
+    assert a.view is shared
+    c = Explorer(session_args={"phi": [b"30"]})
+    assert c.view is not shared and c.view.params["phi"] == 30.0
+
+
 def test_plots_read_the_solvers_arrays(ex):
     ds = rpam.solve("double-shearing", phi=35.0)
     assert np.array_equal(ys(ex, "double-shearing"), ds.theta_T.filled(np.nan))

@@ -36,6 +36,12 @@ from .workarounds import drop_links, served
 
 log = logging.getLogger(__name__)
 
+#: The Exploration of the default settings, solved once per process and handed to every
+#: session that opens with them (a class opening the link): rpam's results are immutable
+#: (frozen, with read-only mappings and arrays; tests/test_app.py), so no session can change
+#: what another is shown. Any other settings are solved per session, as always.
+_SHARED = {}
+
 #: Delay of the text outputs after the last change [ms] (the plots are not delayed).
 TEXT_DELAY_MS = 120
 #: The tabs after the first, built when first shown: (title, attribute, class).
@@ -104,7 +110,12 @@ class Explorer(pn.viewable.Viewer):
     @staticmethod
     def _explore(s, kwargs):
         faults.maybe_fault("explore", s["phi"])
-        return rpam.explore(models_of(s), **kwargs)
+        if s != SessionState.defaults():
+            return rpam.explore(models_of(s), **kwargs)
+        view = _SHARED.get("defaults")
+        if view is None:
+            view = _SHARED["defaults"] = rpam.explore(models_of(s), **kwargs)
+        return view
 
     def _solve(self):
         """rpam.explore once for the current settings. On success every output is updated;

@@ -106,9 +106,10 @@ class SessionState(param.Parameterized):
             out[key] = getattr(self, key)
         return out
 
-    def defaults(self):
+    @classmethod
+    def defaults(cls):
         """The default of every solver input."""
-        return {k: self.param[k].default for k in INPUTS}
+        return {k: cls.param[k].default for k in INPUTS}
 
     def query_objects(self):
         """The choices of the selectors a link may set (for :func:`query.read`)."""
