@@ -193,6 +193,25 @@ def _fmt_angle(x):
     return "—" if not np.isfinite(x) else f"{x:.1f}°"
 
 
+def _extremes(a):
+    """The smallest and largest finite values of ``a``; (nan,) when it has none."""
+    a = _masked_nan(a)
+    a = a[np.isfinite(a)]
+    return (float(a.min()), float(a.max())) if a.size else (math.nan,)
+
+
+def _fitted(width, size, room):
+    """The font size [pt], at most ``size``, at which ``width(size)`` [px] fits in ``room``
+    [px] (a width grows about as the font; a few steps settle the glyphs' rounding, and
+    at the smallest sizes the fonts' whole pixels)."""
+    for _ in range(12):
+        got = width(size)
+        if got <= room:
+            break
+        size *= min(0.995 * room / got, 0.97)
+    return size
+
+
 def _equal_limits(ax, size, x0, x1, y0, y1):
     """Limits holding [x0, x1] x [y0, y1] with one scale on both axes (a circle is round),
     widened about the centre to the axes' box; no aspect machinery, so nothing moves."""
@@ -215,6 +234,16 @@ class _Scene:
 
     The axes' limits depend on the results only (never on the frames asked for), so a frame
     at t is the same picture whether it is drawn alone or inside an animation.
+
+    So does the layout (:meth:`_place`, once per scene): the texts are measured with the
+    figure's renderer and the panels placed around them. The header's font shrinks to the
+    figure's width, the legend's too; every panel's top (with its title) sits below the
+    header's real height and its bottom (with its x-axis labels) above the legend's, never
+    beyond the boxes of a one-line header (tops at 0.80 and 0.90 of the height, bottoms at
+    0.17 and 0.135). The element's title is sized for the widest line any frame can show
+    (each number at the extremes of the results): its font shrinks to the room between the
+    element panel's left edge and the stress panel's y-axis labels, and below 3/4 of the
+    figure's font each line is wrapped in two instead.
     """
 
     def __init__(self, results, size):
@@ -248,8 +277,8 @@ class _Scene:
         phi_note = f", φ = {self.phi:g}° (the default: coaxial does not use φ)" if self.phi_default else ""
         header = [r.command() for r in results.values()]
         header[-1] += phi_note
-        fig.text(0.005, 0.992, "\n".join(header),
-                 ha="left", va="top", fontsize=0.72 * fs, color="0.25")
+        self.header = fig.text(0.005, 0.992, "\n".join(header),
+                               ha="left", va="top", fontsize=0.72 * fs, color="0.25")
 
         # --- the element -------------------------------------------------------------
         # view: the square over the whole solution, from the lattice of arrows out to
@@ -262,10 +291,9 @@ class _Scene:
         half = min(max(reach, arrow_reach, _EXTENT) * 1.06, 3.0 * _EXTENT)
         self.arrow_scale = whole.arrow_scale
         self.cross_len = {"D": 2.0 * 1.25, "T": 2.0 * 1.05, "S": 2.0 * 0.9}
-        # room above the element and the theta_T panel for the header and the frame's title
-        top = 0.80 - 0.035 * (len(self.models) + (self.band is not None) - 1) - 0.02 * (len(header) - 1)
-        ax = fig.add_axes((0.055, 0.17, 0.27, top - 0.17))
-        _equal_limits(ax, size, -half, half, -half, half)
+        # the panels' boxes here are provisional: _place fits them around the texts
+        ax = fig.add_axes((0.055, 0.17, 0.27, 0.80 - 0.17))
+        self.views = {"element": (-half, half, -half, half)}
         ax.set_xlabel("X [-]", fontsize=fs)
         ax.set_ylabel("Y [-]", fontsize=fs)
         ax.tick_params(labelsize=0.8 * fs, width=0.6 * lw, length=3 * lw)
@@ -296,22 +324,25 @@ class _Scene:
             slip, = ax.plot([], [], color=c, lw=1.1 * lw, ls=(0, (4, 3)), zorder=4)
             self.t_lines[m] = (s3, s1, slip)
         self.title = ax.set_title("", fontsize=fs, loc="left", pad=4 * lw)
+        self.title_wrap = False
 
         # --- the stress circle ----------------------------------------------------------
         sx = fig.add_axes((0.40, 0.585, 0.25, 0.315))
         st0 = stress_state(0.0, self.phi)
         c0, r0 = float(st0.centre), float(st0.radius)
-        _equal_limits(sx, size, 0.0, (c0 + r0) * 1.1, -1.2 * r0, 1.2 * r0)
+        self.views["stress"] = (0.0, (c0 + r0) * 1.1, -1.2 * r0, 1.2 * r0)
+        _equal_limits(sx, size, *self.views["stress"])
         sx.set_xlabel("σ/p [-] (compression +)", fontsize=0.9 * fs, labelpad=1)
         sx.set_ylabel("τ/p [-]", fontsize=0.9 * fs, labelpad=1)
         sx.set_title(f"stress at yield, φ = {self.phi:g}°", fontsize=0.9 * fs, pad=3 * lw)
         sx.tick_params(labelsize=0.75 * fs, width=0.6 * lw, length=3 * lw)
         sx.axhline(0.0, color="0.6", lw=0.5 * lw)
         sx.grid(True, lw=0.3 * lw, alpha=0.4)
-        xmax = sx.get_xlim()[1] * 3.0
+        self.coulomb_lines = []  # their ends beyond the view are set by _place
         for (n, tau) in coulomb_points(self.phi):
             r = math.hypot(n, tau)
-            sx.plot([0.0, n / r * xmax], [0.0, tau / r * xmax], color="0.3", lw=0.9 * lw)
+            line, = sx.plot([], [], color="0.3", lw=0.9 * lw)
+            self.coulomb_lines.append((line, n / r, tau / r))
             sx.plot([n], [tau], "o", color="0.3", ms=2.5 * lw)
         self.coulomb = coulomb_points(self.phi)
         self.s_circle = Circle((c0, 0.0), r0, fill=False, color="0.2", lw=1.2 * lw)
@@ -336,7 +367,8 @@ class _Scene:
         rmax = float(np.max(whole.rate.radius))
         cmax = float(np.max(np.abs(whole.rate.centre)))
         span = max(rmax + cmax, 1e-300) * 1.2
-        _equal_limits(rx, size, -span, span, -span, span)
+        self.views["rate"] = (-span, span, -span, span)
+        _equal_limits(rx, size, *self.views["rate"])
         rx.set_xlabel("D_n [1/s] (extension +)", fontsize=0.9 * fs, labelpad=1)
         rx.set_ylabel("D_s [1/s]", fontsize=0.9 * fs, labelpad=1)
         rx.set_title("strain rate", fontsize=0.9 * fs, pad=3 * lw)
@@ -354,7 +386,7 @@ class _Scene:
         self.ax_r = rx
 
         # --- theta_T against theta_D ------------------------------------------------------
-        px = fig.add_axes((0.735, 0.17, 0.25, top - 0.17))
+        px = fig.add_axes((0.735, 0.17, 0.25, 0.80 - 0.17))
         tD = np.asarray(first.theta_D, dtype=float)
         turns = float(np.ptp(tD)) > 1e-9
         self.x_is_theta_D = turns
@@ -420,10 +452,17 @@ class _Scene:
                                   label="free-rotating: admissible θ_T, θ_D ∓ φ/2"))
         handles += extra
         labels += [h.get_label() for h in extra]
-        fig.legend(handles=handles, labels=labels, handler_map={tuple: HandlerTuple(ndivide=None)},
-                   loc="lower left", bbox_to_anchor=(0.0, 0.0), ncols=3,
-                   fontsize=0.7 * fs, frameon=False, handlelength=2.2, columnspacing=1.2,
-                   borderaxespad=0.2, handletextpad=0.5, labelspacing=0.25)
+
+        def legend(fontsize):
+            return fig.legend(handles=handles, labels=labels,
+                              handler_map={tuple: HandlerTuple(ndivide=None)},
+                              loc="lower left", bbox_to_anchor=(0.0, 0.0), ncols=3,
+                              fontsize=fontsize, frameon=False, handlelength=2.2,
+                              columnspacing=1.2, borderaxespad=0.2, handletextpad=0.5,
+                              labelspacing=0.25)
+
+        self.legend = legend(0.7 * fs)
+        self._place(legend)
 
         # blitting: everything that moves is drawn per frame over the still background
         moving = [self.square, self.quiver, *self.wedges, self.d_major, self.d_minor, self.title,
@@ -454,7 +493,7 @@ class _Scene:
         for line, th in ((self.d_major, tD), (self.d_minor, tD + 90.0)):
             x0, y0, x1, y1 = axis_segments(th, self.cross_len["D"])
             line.set_data([x0, x1], [y0, y1])
-        lines = [f"t = {fr.t[k]:.{self.t_decimals}f} s,  θ_D = {_fmt_angle(tD)}"]
+        lines = [self._time_line(float(fr.t[k]), tD)]
         idx = int(np.searchsorted(self.first.t, fr.t[k]))
         for m in self.models:
             thT = float(fr.theta_T[m][k])
@@ -471,9 +510,7 @@ class _Scene:
                 ys += [y0, y1, np.nan]
             slip.set_data(xs, ys)
             i = float(_masked_nan(self.results[m].i)[idx])
-            name = f"{m}: " if len(self.results) > 1 else ""
-            lines.append(f"{name}θ_T = {_fmt_angle(thT)},  i = {_fmt_angle(i)}"
-                         if np.isfinite(thT) else f"{name}θ_T: no real solution at this t")
+            lines.append(self._model_line(m, thT, i))
             # stress circle: pole, X-face, and the pole's lines to the faces of S1, S2
             mc = fr.stress[m]
             rays, xline, pole, xpt, ptxt, xtxt = self.s_art[m]
@@ -495,14 +532,13 @@ class _Scene:
             for wdg, base in zip(self.wedges, (0.0, 180.0)):
                 wdg.set_theta1(lo + base)
                 wdg.set_theta2(hi + base)
-            name = "free-rotating: " if len(self.results) > 1 else ""
-            lines.append(f"{name}θ_T ∈ [{lo:.1f}°, {hi:.1f}°],  |i| ≤ φ/2 = {0.5 * fr.phi:g}°")
+            lines.append(self._band_line(lo, hi, fr.phi))
             arc = stress_state(np.linspace(lo, hi, 41), fr.phi)
             circ = mohr_circle(arc.sigma11, arc.sigma22, arc.sigma12)
             self.band_arc.set_data(circ.pole_normal, circ.pole_shear)
             xk = self._x_at(fr, k)
             self.p_band.set_data([xk, xk], [lo, hi])
-        self.title.set_text("\n".join(lines))
+        self.title.set_text("\n".join(self._wrapped(lines)))
         rc = fr.rate
         self.r_circle.set_center((float(rc.centre[k]), 0.0))
         self.r_circle.set_radius(float(rc.radius[k]))
@@ -520,6 +556,138 @@ class _Scene:
             self.fig.draw_artist(a)
         buf = np.asarray(self.canvas.buffer_rgba())
         return np.array(buf[..., :3])
+
+    # --- the element's title, a line per model ------------------------------------------
+    def _time_line(self, t, theta_D):
+        return f"t = {t:.{self.t_decimals}f} s,  θ_D = {_fmt_angle(theta_D)}"
+
+    def _model_line(self, m, theta_T, i):
+        name = f"{m}: " if len(self.results) > 1 else ""
+        return (f"{name}θ_T = {_fmt_angle(theta_T)},  i = {_fmt_angle(i)}" if np.isfinite(theta_T)
+                else f"{name}θ_T: no real solution at this t")
+
+    def _band_line(self, lo, hi, phi):
+        name = "free-rotating: " if len(self.results) > 1 else ""
+        return f"{name}θ_T ∈ [{lo:.1f}°, {hi:.1f}°],  |i| ≤ φ/2 = {0.5 * phi:g}°"
+
+    def _wrapped(self, lines):
+        """The title's lines, each in two (after its first ",  ", else its last ": ") when
+        the element panel is too narrow for them whole (``title_wrap``)."""
+        if not self.title_wrap:
+            return list(lines)
+        out = []
+        for line in lines:
+            head, sep, tail = line.partition(",  ")
+            if not sep:
+                head, sep, tail = line.rpartition(": ")
+            out += [head + sep.rstrip(), "    " + tail] if sep else [line]
+        return out
+
+    def _title_slots(self):
+        """Each line of the element's title as the candidates for its widest: the strings
+        :meth:`draw` makes of the results' extreme numbers (angles [deg], times [s])."""
+        first = self.first
+        times = (float(first.t[0]), float(first.t[-1]))
+        tD = _extremes(first.theta_D)
+        slots = [[self._time_line(t, d) for t in times for d in tD]]
+        for m in self.models:
+            r = self.results[m]
+            thT = _masked_nan(r.theta_T)
+            slot = [self._model_line(m, a, b) for a in _extremes(thT) for b in _extremes(r.i)]
+            if not np.all(np.isfinite(thT)):
+                slot.append(self._model_line(m, np.nan, np.nan))
+            slots.append(slot)
+        if self.band is not None:
+            slots.append([self._band_line(d - 0.5 * self.phi, d + 0.5 * self.phi, self.phi)
+                          for d in tD])
+        return slots
+
+    # --- layout ---------------------------------------------------------------------------
+    def _place(self, legend):
+        """Fit the panels around the texts, measured once with the figure's renderer (the
+        rule of the class docstring), and set the limits that follow the panels' boxes.
+        ``legend(fontsize)`` makes the figure's legend at a font size [pt]."""
+        w, h = self.size
+        fs = self.fs
+        r = self.canvas.get_renderer()
+        gap = 0.4 * fs * _DPI / 72.0  # between a text and its neighbour [px]
+
+        def width(text, line=None):
+            def measure(size):
+                text.set_fontsize(size)
+                if line is not None:
+                    text.set_text(line)
+                return text.get_window_extent(r).width
+            return measure
+
+        def title_room(ax, title=None):  # from the axes' top to its title's top [px]
+            return (title or ax.title).get_window_extent(r).y1 - ax.bbox.y1
+
+        def below(ax):  # from the axes' bottom to its x-axis labels' bottom [px]
+            return ax.bbox.y0 - ax.xaxis.get_tightbbox(r).y0
+
+        # the header and the legend: within the figure's width
+        margin = self.header.get_window_extent(r).x0
+        self.header.set_fontsize(_fitted(width(self.header), self.header.get_fontsize(),
+                                         w - 2.0 * margin))
+
+        def legend_width(size):  # with its margins on both sides [px]
+            if size != self.legend.get_texts()[0].get_fontsize():
+                self.legend.remove()
+                self.legend = legend(size)
+            box = self.legend.get_window_extent(r)
+            return box.x1 + box.x0
+
+        legend_width(_fitted(legend_width, 0.7 * fs, w))
+        header_y0 = self.header.get_window_extent(r).y0
+        legend_y1 = self.legend.get_window_extent(r).y1
+
+        # the middle panels: one height, the stress circle's title below the header, the
+        # strain rate's x-axis labels above the legend
+        sx, rx = self.ax_s, self.ax_r
+        top = min(0.90 * h, header_y0 - gap - title_room(sx))
+        bottom = max(0.135 * h, legend_y1 + gap + below(rx))
+        between = max(0.135 * h, below(sx) + title_room(rx) + 2.0 * gap)
+        height = 0.5 * (top - bottom - between)
+        sx.set_position((0.40, (top - height) / h, 0.25, height / h))
+        rx.set_position((0.40, bottom / h, 0.25, height / h))
+        _equal_limits(sx, self.size, *self.views["stress"])
+        _equal_limits(rx, self.size, *self.views["rate"])
+        reach = sx.get_xlim()[1] * 3.0
+        for line, cx, cy in self.coulomb_lines:
+            line.set_data([0.0, cx * reach], [0.0, cy * reach])
+
+        # the element's title: its widest line within the room left of the stress panel
+        # (the element's left edge first: its y-axis labels within the figure)
+        el, tp = self.ax_el, self.ax_p
+        left = max(0.055 * w, el.bbox.x0 - el.yaxis.get_tightbbox(r).x0 + margin)
+        right = 0.325 * w
+        el.set_position((left / w, 0.17, (right - left) / w, 0.80 - 0.17))
+        room = sx.yaxis.get_tightbbox(r).x0 - gap - el.bbox.x0
+        slots = self._title_slots()
+
+        def widest(size):
+            return max(width(self.title, part)(size)
+                       for slot in slots for line in slot for part in self._wrapped([line]))
+
+        size = _fitted(widest, fs, room)
+        if size < 0.75 * fs:
+            self.title_wrap = True
+            size = _fitted(widest, fs, room)
+        self.title.set_fontsize(size)
+        rise = title_room(tp)
+        for k in (0, -1):
+            self.title.set_text("\n".join(self._wrapped([slot[k] for slot in slots])))
+            rise = max(rise, title_room(el, self.title))  # the element's title is on the left
+        self.title.set_text("")
+
+        # the element and theta_T panels: their titles below the header, their x-axis
+        # labels above the legend
+        top = min(0.80 * h, header_y0 - gap - rise)
+        bottom = max(0.17 * h, legend_y1 + gap + max(below(el), below(tp)))
+        for ax, x0, x1 in ((el, left, right), (tp, 0.735 * w, 0.985 * w)):
+            ax.set_position((x0 / w, bottom / h, (x1 - x0) / w, (top - bottom) / h))
+        _equal_limits(el, self.size, *self.views["element"])
 
     def _x_at(self, fr, k):
         return float(fr.theta_D[k]) if self.x_is_theta_D else float(fr.t[k])

@@ -118,6 +118,72 @@ def test_the_drawing_places_rpam_numbers():
     scene.close()
 
 
+def layout_boxes(scene):
+    """The boxes [px] of the frame last drawn, from the figure itself: its texts (the header)
+    and legends, every axes' non-empty titles ({name: Bbox}); and per axes its plotting
+    area, x-axis and y-axis (ticks' labels and axis label) ({axes index: {part: Bbox}})."""
+    fig = scene.fig
+    r = fig.canvas.get_renderer()
+    texts = {f"figure text {k}": t.get_window_extent(r) for k, t in enumerate(fig.texts)}
+    texts.update({f"legend {k}": lg.get_window_extent(r) for k, lg in enumerate(fig.legends)})
+    parts = {}
+    for k, ax in enumerate(fig.axes):
+        for loc, t in (("centre", ax.title), ("left", ax._left_title), ("right", ax._right_title)):
+            if t.get_text():
+                texts[f"axes {k} {loc} title"] = t.get_window_extent(r)
+        parts[k] = {"area": ax.bbox.frozen(), "x-axis": ax.xaxis.get_tightbbox(r),
+                    "y-axis": ax.yaxis.get_tightbbox(r)}
+    return texts, parts
+
+
+def _overlap(a, b):
+    """The area [px^2] two boxes share (0 when they only touch or are apart)."""
+    return max(min(a.x1, b.x1) - max(a.x0, b.x0), 0.0) * max(min(a.y1, b.y1) - max(a.y0, b.y0), 0.0)
+
+
+ALL_MODELS = ["double-shearing", "revised-double-shearing", "cosserat", "coaxial", "free-rotating"]
+FOUR = ["double-shearing", "cosserat", "coaxial", "free-rotating"]
+
+
+@pytest.mark.parametrize("size,models", [
+    ((1200, 600), FOUR), ((1200, 600), ALL_MODELS), ((1200, 600), ["double-shearing"]),
+    ((1000, 500), FOUR), ((1000, 500), ALL_MODELS), ((800, 600), ALL_MODELS),
+    ((1600, 600), ["cosserat", "free-rotating"]), ((2400, 800), ALL_MODELS),
+])
+def test_no_text_overlaps_another_text_or_a_panel(size, models):
+    """The header, the legend and every title (the element's, one line per model) share no
+    pixel with one another nor with any panel's plotting area or axis labels, panels' labels
+    none with another panel's, and all of them lie in the figure, in every frame drawn."""
+    results = {m: rpam.solve(m, phi=35, **(dict(h=2) if m == "revised-double-shearing" else {}))
+               for m in models}
+    w, h = size
+    scene = A._Scene(results, size)
+    # t = 7.5: cosserat has no real theta_T; t = 10: the band's widest line
+    fr = element_frames(results, [0.0, 5.0, 7.5, 10.0, 15.0, 20.0], phi=scene.phi, extent=A._EXTENT)
+    try:
+        for k in range(len(fr)):
+            scene.draw(fr, k)
+            texts, parts = layout_boxes(scene)
+            assert len(texts) == 2 + 4  # header, legend, the four panels' titles
+            header = texts["figure text 0"]
+            assert header.height > 0.8 * len(models) * scene.fig.texts[0].get_fontsize() * A._DPI / 72
+            element = scene.title.get_window_extent(scene.canvas.get_renderer())
+            assert element.height > 0.8 * (1 + len(models)) * scene.title.get_fontsize() * A._DPI / 72
+            pieces = dict(texts)
+            pieces.update({f"axes {k} {p}": b for k, ps in parts.items() for p, b in ps.items()})
+            for name, b in pieces.items():
+                assert 0 <= b.x0 < b.x1 <= w and 0 <= b.y0 < b.y1 <= h, (name, b.extents, size)
+            names = sorted(pieces)
+            for i, a in enumerate(names):
+                for b in names[i + 1:]:
+                    same_axes = a.split()[:2] == b.split()[:2] and a.startswith("axes ")
+                    if a in texts or b in texts or not same_axes:
+                        assert _overlap(pieces[a], pieces[b]) == 0.0, (
+                            a, pieces[a].extents, b, pieces[b].extents, size, fr.t[k])
+    finally:
+        scene.close()
+
+
 @pytest.mark.parametrize("args,name,allowed", [
     (["--fps", "0"], "fps", "1 <= fps <= 60"),
     (["--fps", "61"], "fps", "1 <= fps <= 60"),
