@@ -19,7 +19,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ._flows import _FLOW_KEYWORDS, FLOWS, build_flow
-from ._result import _KEY_TO_PARAM, _parse_value
+from ._result import _KEY_TO_PARAM, _parse_value, read_only
 from ._validate import LIMITS, ParameterError
 
 __all__ = ["Measured", "read_measured", "MAX_MEASURED_ROWS", "MAX_MEASURED_BYTES", "LOADING_KEYWORDS"]
@@ -35,12 +35,6 @@ SETTING_KEYS = ("phi", "h", "theta0", "chi")
 #: Largest |value| of an angle column [deg] (thousands of turns; beyond it a number is garbage).
 MAX_ANGLE = 1.0e6
 _COLUMNS = {"theta_T": "theta_T_deg", "i": "i_deg"}
-
-
-def _frozen(a):
-    a = np.array(a, dtype=float)
-    a.setflags(write=False)
-    return a
 
 
 @dataclass(frozen=True, eq=False)
@@ -91,7 +85,7 @@ class Measured:
         for name in ("t", "values", "sigma", "theta_D"):
             v = getattr(self, name)
             if v is not None:
-                object.__setattr__(self, name, _frozen(v))
+                object.__setattr__(self, name, read_only(v, float))
         for name in ("loading", "settings", "meta"):
             object.__setattr__(self, name, MappingProxyType(dict(getattr(self, name))))
 

@@ -55,11 +55,11 @@ def csv_header(band: bool) -> tuple[str, ...]:
     return _COMMON + (_BAND if band else _SINGLE)
 
 
-def read_only(a):
-    """A read-only copy of ``a`` (its dtype kept; None stays None)."""
+def read_only(a, dtype=None):
+    """A read-only copy of ``a`` (as ``dtype``, else its own dtype kept; None stays None)."""
     if a is None:
         return None
-    a = np.array(a)
+    a = np.array(a, dtype=dtype)
     a.setflags(write=False)
     return a
 
@@ -68,17 +68,11 @@ def _frozen(a):
     if a is None:
         return None
     if isinstance(a, np.ma.MaskedArray):
-        data = np.array(a.filled(np.nan), dtype=float)
-        mask = np.array(np.ma.getmaskarray(a))
-        data.setflags(write=False)
-        mask.setflags(write=False)
-        out = np.ma.MaskedArray(data, mask=mask, copy=False)
-        return out
+        return np.ma.MaskedArray(read_only(a.filled(np.nan), float),
+                                 mask=read_only(np.ma.getmaskarray(a)), copy=False)
     if a.dtype == float and not a.flags.writeable and a.base is None:
         return a  # already a read-only array of its own (shared between the sets of a batch)
-    a = np.array(a, dtype=float)
-    a.setflags(write=False)
-    return a
+    return read_only(a, float)
 
 
 def _r(x: float) -> str:

@@ -184,8 +184,9 @@ def process_hooks():
     websockets (nodelay.py), one log line for a browser that leaves mid-update
     (closed.py; the loop handler only once a loop runs, i.e. from app.py), Bokeh's
     immutable property defaults and three per-model lookups computed once, and its empty
-    container defaults made when first read (defaults.py), and the /components guard. Applied by :func:`main` and again by :func:`session`, so that
-    ``panel serve app/app.py`` gets them too."""
+    container defaults made when first read (defaults.py), and the /components guard.
+    Applied by :func:`main` and again by :func:`session`, so that ``panel serve app/app.py``
+    gets them too."""
     from .closed import quiet_closed_connections, tolerate_detached_sessions
     from .defaults import cache_stable_defaults
     from .nodelay import apply_nodelay
