@@ -20,6 +20,7 @@ sys.path.insert(0, str(ROOT / "app"))
 pytest.importorskip("panel")
 
 from rpam_explorer import serving  # noqa: E402
+from rpam_explorer import turns  # noqa: E402
 from rpam_explorer.nodelay import apply_nodelay, is_applied  # noqa: E402
 
 SERVED_PY = ROOT / "tests" / "browser" / "served.py"
@@ -139,6 +140,7 @@ def test_main_applies_the_nodelay_hook_before_serving(monkeypatch):
     def fake_main():
         seen["argv"] = list(sys.argv)
         seen["nodelay"] = is_applied()
+        seen["turns"] = turns.is_applied()
         return 0
 
     monkeypatch.setattr(panel.command, "main", fake_main)
@@ -151,7 +153,7 @@ def test_main_applies_the_nodelay_hook_before_serving(monkeypatch):
         monkeypatch.setenv(name, "")
         monkeypatch.delenv(name)
     assert serving.main(serving.argv(port=5999)) == 0
-    assert seen["nodelay"] and seen["argv"][:2] == ["panel", "serve"]
+    assert seen["nodelay"] and seen["turns"] and seen["argv"][:2] == ["panel", "serve"]
     assert [os.environ.get(n) for n in served_only] == ["false", "false", "server"]
 
 

@@ -9,7 +9,8 @@ the ones to re-check, when the installed Panel or Bokeh is not the locked one. T
 per-process fixes are elsewhere, one module each: TCP_NODELAY on the websocket (nodelay.py),
 quiet closed connections (closed.py), Bokeh's property defaults computed once (defaults.py),
 the stylesheets served locally (offline.py), Bokeh's unchanged inline-style rewrites skipped
-in the browser (browser.py), Panel's /components route guarded (serving.py).
+in the browser (browser.py), sessions built in turns (turns.py), Panel's /components route
+guarded (serving.py).
 """
 
 from __future__ import annotations
@@ -82,6 +83,13 @@ CHECKED_ON = (
             "rpam_explorer.workarounds:slider_on_step", "1.9.6", "3.9.2",
             ("tests/test_app.py::test_a_slider_value_off_its_step_by_round_off_is_put_on_it",
              "tests/browser/test_browser.py::test_slider_move_changes_the_plotted_data")),
+    Checked("a session's build run as soon as its websocket connects, ahead of the changes of "
+            "sessions already open (panel.io.application.Application.on_session_created; "
+            "the asyncio loop's _ready queue)",
+            "rpam_explorer.turns:build_in_turns", "1.9.6", "3.9.2",
+            ("tests/test_app_turns.py::test_the_hook_wraps_panels_application_once_and_delays_its_session_creation",
+             "tests/test_app_turns.py::test_builds_wait_for_the_changes_already_waiting_and_go_one_at_a_time_in_order",
+             "tests/test_app_serve.py::test_main_applies_the_nodelay_hook_before_serving")),
     Checked("the /components route importing any module a URL names (ComponentResourceHandler.parse_url_path)",
             "rpam_explorer.serving:guard_component_route", "1.9.6", "3.9.2",
             ("tests/test_app_serve.py::test_components_route_imports_no_module_named_by_a_client",)),

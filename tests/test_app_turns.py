@@ -1,0 +1,132 @@
+"""Sessions built in turns (app/rpam_explorer/turns.py): one build at a time per process, each
+after the callbacks already waiting on the event loop. Not timed: the order of what runs."""
+
+from __future__ import annotations
+
+import asyncio
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "app"))
+
+from rpam_explorer import turns  # noqa: E402
+
+
+async def _change(order, name, steps):
+    """A change handled in ``steps`` steps of the loop (as a websocket message is: read,
+    applied, solved, written), each step a separate callback."""
+    for k in range(steps):
+        order.append(f"{name}.{k}")
+        await asyncio.sleep(0)
+
+
+async def _build(order, name, then=None):
+    await turns.turn()
+    order.append(f"build {name}")  # the synchronous build, right after the turn
+    if then is not None:
+        then()
+
+
+def test_builds_wait_for_the_changes_already_waiting_and_go_one_at_a_time_in_order():
+    order = []
+
+    async def main():
+        extra = []
+        # a change that arrives while build a runs (scheduled by it) is handled before build b
+        later = lambda: extra.append(asyncio.ensure_future(_change(order, "late", 4)))  # noqa: E731
+        builds = [asyncio.ensure_future(_build(order, "a", later)),
+                  asyncio.ensure_future(_build(order, "b")), asyncio.ensure_future(_build(order, "c"))]
+        change = asyncio.ensure_future(_change(order, "early", 3))
+        await asyncio.gather(*builds, change)
+        await asyncio.gather(*extra)
+
+    asyncio.run(main())
+    assert order == ["early.0", "early.1", "early.2", "build a", "late.0", "late.1", "late.2", "late.3",
+                     "build b", "build c"], order
+
+
+def test_without_turns_the_builds_would_go_first():
+    """What the turns change: the same tasks, building at once, handle the change last."""
+    order = []
+
+    async def build(name):
+        order.append(f"build {name}")
+
+    async def main():
+        await asyncio.gather(*(asyncio.ensure_future(build(n)) for n in "abc"),
+                             asyncio.ensure_future(_change(order, "early", 3)))
+
+    asyncio.run(main())
+    assert order[:3] == ["build a", "build b", "build c"], order
+
+
+def test_a_loop_that_is_never_idle_delays_a_build_by_at_most_max_yields(monkeypatch):
+    monkeypatch.setattr(turns, "MAX_YIELDS", 20)
+    order = []
+
+    async def spin():  # always ready: the loop is never idle while it runs
+        for k in range(200):
+            order.append(k)
+            await asyncio.sleep(0)
+
+    async def main():
+        spinner = asyncio.ensure_future(spin())
+        await _build(order, "a")
+        await spinner
+
+    asyncio.run(main())
+    at = order.index("build a")
+    assert 10 <= at <= 25, at  # built after about MAX_YIELDS of the spinner's steps, long before its end
+
+
+def test_a_loop_whose_ready_queue_cannot_be_read_yields_a_few_times(monkeypatch):
+    monkeypatch.setattr(turns, "_others_ready", lambda loop: None)
+    order = []
+
+    async def main():
+        await asyncio.gather(_build(order, "a"), _change(order, "early", 10))
+
+    asyncio.run(main())
+    assert order.index("build a") == turns.FALLBACK_YIELDS, order
+
+
+def test_each_event_loop_has_its_own_turns():
+    """asyncio's Lock belongs to one loop: a second loop in the same process (the tests' own
+    servers in threads) gets its own, and a loop's lock goes with the loop."""
+    for _ in range(3):
+        order = []
+        asyncio.run(_build(order, "a"))
+        assert order == ["build a"]
+
+
+def test_the_hook_wraps_panels_application_once_and_delays_its_session_creation(monkeypatch):
+    from bokeh.document import Document
+    from panel.io.application import Application
+    from panel.io.state import state
+
+    # Panel's own creation hooks (a server started earlier in this process registers some)
+    # need a whole session; what is timed here is only when the creation runs
+    monkeypatch.setattr(state, "_on_session_created_internal", [])
+    monkeypatch.setattr(state, "_on_session_created", [])
+
+    assert turns.build_in_turns() and turns.is_applied()
+    hooked = Application.on_session_created
+    assert turns.build_in_turns() and Application.on_session_created is hooked  # wrapped once
+    order = []
+
+    class Context:  # what Panel's hook reads of a session context
+        _document = Document()
+
+    async def create(on_session_created):
+        await on_session_created(Application(), Context())
+        order.append("created")
+
+    async def main(on_session_created):
+        await asyncio.gather(_change(order, "early", 2), create(on_session_created))
+
+    asyncio.run(main(hooked))
+    assert order == ["early.0", "early.1", "created"], order  # after the change already waiting
+    order.clear()
+    asyncio.run(main(hooked.__wrapped__))  # Panel's own: created in the middle of the change
+    assert order == ["early.0", "created", "early.1"], order
