@@ -566,11 +566,12 @@ def test_the_sessions_document_passes_bokehs_integrity_checks():
     assert issues.error == [] and issues.warning == []
 
 
-def _document_json():
+def _document_json(doc=None):
     import json
     import re
 
-    ex, doc = _opened()
+    if doc is None:
+        ex, doc = _opened()
     text = json.dumps(doc.to_json(deferred=False), sort_keys=True)  # binary buffers inline
     ids = {}  # Bokeh's ids count up per process: number them in order of appearance
     text = re.sub(r'"(?:__ref:)?p\d+"', lambda m: ids.setdefault(m.group(0), f'"id{len(ids)}"'), text)
@@ -599,6 +600,45 @@ def test_cached_bokeh_defaults_serialise_the_same_document():
                 pytest.fail(f"differs at {k}: {plain[k - 200:k + 100]!r} / {other[k - 200:k + 100]!r}")
     finally:
         defaults.cache_stable_defaults()
+
+
+def test_a_session_built_in_steps_is_the_session_built_at_once():
+    """serving.session_in_steps (what turns.py runs while a session is created, a part per
+    step) puts the same document in place as the served script's one go (an Explorer made
+    servable): the same JSON, model for model."""
+    from bokeh.document import Document
+    from panel.io.state import set_curdoc
+
+    from rpam_explorer import serving
+
+    class Context:  # what session_in_steps reads of a session context
+        def __init__(self):
+            self._document = Document()
+
+    at_once = Context()
+    with set_curdoc(at_once._document):
+        serving._session_setup()
+        Explorer().__panel__().server_doc(at_once._document, title=serving.TITLE)
+    stepped, parts = Context(), 0
+    steps = serving.session_in_steps(stepped)
+    while True:
+        with set_curdoc(stepped._document):
+            try:
+                next(steps)
+            except StopIteration:
+                break
+        parts += 1
+        # nothing is collected into the document before the end (one walk, not one per part)
+        assert parts == 1 or len(stepped._document.models) <= 1
+    built = serving._BUILT.pop(stepped._document)
+    assert isinstance(built, Explorer) and built._tabs is not None
+    assert parts >= 15, parts
+    assert len(stepped._document.models) == len(at_once._document.models)
+    a, b = _document_json(at_once._document), _document_json(stepped._document)
+    if a != b:
+        k = next(k for k, (x, y) in enumerate(zip(a, b)) if x != y)
+        pytest.fail(f"differs at {k}: {a[k - 200:k + 100]!r} / {b[k - 200:k + 100]!r}")
+    assert stepped._document.title == serving.TITLE
 
 
 def test_bokehs_theme_and_override_lookups_answer_as_bokehs_own():

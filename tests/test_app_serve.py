@@ -21,6 +21,8 @@ pytest.importorskip("panel")
 
 from rpam_explorer import serving  # noqa: E402
 from rpam_explorer import turns  # noqa: E402
+
+from ._threads import run_in_thread as _run_in_thread  # noqa: E402
 from rpam_explorer.nodelay import apply_nodelay, is_applied  # noqa: E402
 
 SERVED_PY = ROOT / "tests" / "browser" / "served.py"
@@ -478,28 +480,6 @@ def _wsclient():
     return mod
 
 
-def _run_in_thread(coro_fn, timeout):
-    """``asyncio.run(coro_fn())`` in a thread of its own (in the whole suite the main thread
-    holds pytest-playwright's loop); its value, or its exception raised here."""
-    import asyncio
-    import threading
-
-    box = {}
-
-    def in_thread():
-        try:
-            box["value"] = asyncio.run(coro_fn())
-        except BaseException as exc:  # reported below, in the test's thread
-            box["error"] = exc
-
-    t = threading.Thread(target=in_thread)
-    t.start()
-    t.join(timeout)
-    if "error" in box:
-        raise box["error"]
-    return box["value"]
-
-
 @pytest.mark.server
 def test_a_slider_change_reaches_the_page_as_one_message_with_its_text_box(server):
     """A φ slider change sent over the Bokeh protocol, as the page sends it: the server's
@@ -605,4 +585,7 @@ def test_each_page_gets_a_session_of_its_own_built_from_its_link(server):
     assert len(set(sources)) == 3, sources  # each session's own models
     assert changed == changed and changed > 0  # the changed session got its new data
     assert others == [], others  # and no other session got anything
+    # the first session of the process was built by the script at once, the later ones in
+    # steps (turns.py) while the server went on with the others
+    assert len(re.findall(r"session \S+ built in \d{2,} steps", server.log())) >= 2, server.log()
     assert log_is_clean(server.log()), server.log()

@@ -12,6 +12,8 @@ sys.path.insert(0, str(ROOT / "app"))
 
 from rpam_explorer import turns  # noqa: E402
 
+from ._threads import run_in_thread  # noqa: E402
+
 
 async def _change(order, name, steps):
     """A change handled in ``steps`` steps of the loop (as a websocket message is: read,
@@ -41,7 +43,7 @@ def test_builds_wait_for_the_changes_already_waiting_and_go_one_at_a_time_in_ord
         await asyncio.gather(*builds, change)
         await asyncio.gather(*extra)
 
-    asyncio.run(main())
+    run_in_thread(main, 60)
     assert order == ["early.0", "early.1", "early.2", "build a", "late.0", "late.1", "late.2", "late.3",
                      "build b", "build c"], order
 
@@ -57,7 +59,7 @@ def test_without_turns_the_builds_would_go_first():
         await asyncio.gather(*(asyncio.ensure_future(build(n)) for n in "abc"),
                              asyncio.ensure_future(_change(order, "early", 3)))
 
-    asyncio.run(main())
+    run_in_thread(main, 60)
     assert order[:3] == ["build a", "build b", "build c"], order
 
 
@@ -75,7 +77,7 @@ def test_a_loop_that_is_never_idle_delays_a_build_by_at_most_max_yields(monkeypa
         await _build(order, "a")
         await spinner
 
-    asyncio.run(main())
+    run_in_thread(main, 60)
     at = order.index("build a")
     assert 10 <= at <= 25, at  # built after about MAX_YIELDS of the spinner's steps, long before its end
 
@@ -87,7 +89,7 @@ def test_a_loop_whose_ready_queue_cannot_be_read_yields_a_few_times(monkeypatch)
     async def main():
         await asyncio.gather(_build(order, "a"), _change(order, "early", 10))
 
-    asyncio.run(main())
+    run_in_thread(main, 60)
     assert order.index("build a") == turns.FALLBACK_YIELDS, order
 
 
@@ -96,7 +98,7 @@ def test_each_event_loop_has_its_own_turns():
     servers in threads) gets its own, and a loop's lock goes with the loop."""
     for _ in range(3):
         order = []
-        asyncio.run(_build(order, "a"))
+        run_in_thread(lambda: _build(order, "a"), 60)
         assert order == ["build a"]
 
 
@@ -125,8 +127,64 @@ def test_the_hook_wraps_panels_application_once_and_delays_its_session_creation(
     async def main(on_session_created):
         await asyncio.gather(_change(order, "early", 2), create(on_session_created))
 
-    asyncio.run(main(hooked))
+    run_in_thread(lambda: main(hooked), 60)
     assert order == ["early.0", "early.1", "created"], order  # after the change already waiting
     order.clear()
-    asyncio.run(main(hooked.__wrapped__))  # Panel's own: created in the middle of the change
+    run_in_thread(lambda: main(hooked.__wrapped__), 60)  # Panel's own: created in the middle of the change
     assert order == ["early.0", "created", "early.1"], order
+
+
+def test_a_build_in_steps_runs_between_the_changes_and_a_failed_one_leaves_the_script_a_clean_document(
+        monkeypatch, caplog):
+    """The steps registered for an application run after its hooks, one per turn of the
+    loop's idle callbacks; a step that raises is logged, the document is cleared, and the
+    creation goes on (Bokeh then runs the script, which builds the session at once)."""
+    from bokeh.document import Document
+    from bokeh.models import Div
+    from panel.io.application import Application
+    from panel.io.state import state
+
+    monkeypatch.setattr(state, "_on_session_created_internal", [])
+    monkeypatch.setattr(state, "_on_session_created", [])
+    turns.build_in_turns()
+    app = Application()
+    order = []
+
+    class Context:
+        def __init__(self):
+            self._document = Document()
+            self.server_context = None  # Panel's session prefix: none outside a server
+
+    late = []
+
+    def steps(ctx, fail_at=None):
+        for k in range(3):
+            if k == fail_at:
+                raise RuntimeError("step failed")
+            ctx._document.add_root(Div(text=f"part {k}"))
+            order.append(f"step {k}")
+            if k == 0:  # a change that arrives during the first step
+                late.append(asyncio.ensure_future(_change(order, "late", 2)))
+            yield
+
+    async def main(ctx):
+        await asyncio.gather(_change(order, "early", 5), Application.on_session_created(app, ctx))
+        await asyncio.gather(*late)
+
+    turns.build_in_steps(app, steps)
+    ctx = Context()
+    run_in_thread(lambda: main(ctx), 60)
+    # the change already waiting first, then the steps, with the change that came meanwhile
+    # handled between two of them
+    assert order == ["early.0", "early.1", "early.2", "early.3", "early.4", "step 0", "late.0", "late.1",
+                     "step 1", "step 2"], order
+    assert [r.text for r in ctx._document.roots] == ["part 0", "part 1", "part 2"]
+    order.clear()
+    late.clear()
+    turns.build_in_steps(app, lambda c: steps(c, fail_at=2))
+    ctx = Context()
+    with caplog.at_level("ERROR"):
+        run_in_thread(lambda: main(ctx), 60)
+    assert "step 1" in order and ctx._document.roots == []
+    assert "building a session in steps failed" in caplog.text
+    turns._steps.pop(app)

@@ -15,6 +15,7 @@ import panel as pn
 from .flow_controls import FLOW_CONTROLS, FlowControls
 from .messages import Messages, message_pane
 from .state import CONTROLS, CURSOR_STEPS
+from .steps import Steps
 from .workarounds import no_debounce, one_message, slider_on_step
 
 #: How the boxes of A and omega show their value (numbro format: 4 decimals).
@@ -33,10 +34,10 @@ def pi_multiple(value, places=4):
     return f"{r:g}"
 
 
-class Controls:
+class Controls(Steps):
     """The widgets of one session (``widgets[name]``) and their messages (``messages[c]``)."""
 
-    def __init__(self, state, csv_download):
+    def _made(self, state, csv_download):
         W = pn.widgets
         p = state.param
         self.widgets = w = {}
@@ -46,11 +47,13 @@ class Controls:
             w[name] = W.EditableFloatSlider.from_param(p[name], css_classes=[f"rpam-{name}"], **sl)
             no_debounce(w[name])
             slider_on_step(w[name])
+        yield
         for name in NUMBERS:
             # A and omega as a person writes them (the exact value stays in the link and CSV)
             fmt = dict(format=SHOWN_FORMAT) if name in ("A", "omega") else {}
             w[name] = W.FloatInput.from_param(p[name], css_classes=[f"rpam-{name}"], **fmt, **sl)
             no_debounce(w[name])
+        yield
         w["duration"] = W.RadioButtonGroup.from_param(p.duration, **sl)
         w["method"] = W.RadioButtonGroup.from_param(p.method, **sl)
         w["family"] = W.Select.from_param(p.family, css_classes=["rpam-family"], **sl)
@@ -66,6 +69,7 @@ class Controls:
         self.download = W.FileDownload(callback=csv_download, filename="rpam.csv",
                                        label="Download CSV of what is plotted", color="primary",
                                        width=300, css_classes=["rpam-download"])
+        yield
         # a control's message pane is made the first time it has a message (most sessions
         # never show most of them, and each is a Bokeh model of every session's opening);
         # the two above the plots are made now

@@ -15,6 +15,7 @@ import panel as pn
 import rpam
 
 from .plots import Figures, family_text
+from .steps import Steps
 from .tours_view import TourPanel
 from .volume_plot import VolumeFigure, has_volume
 from .workarounds import one_message
@@ -38,11 +39,12 @@ def preset_caption(p):
     return (f"**{p['title']}** — {p['caption']}. (Paper §{sec}; see `REPRODUCTION.md` §{sec}.)")
 
 
-class CurvesView:
+class CurvesView(Steps):
     """The curves of one session, with its readouts and preset buttons."""
 
-    def __init__(self, apply_preset, apply_settings=None):
-        self.figures = Figures()
+    def _made(self, apply_preset, apply_settings=None):
+        self.figures = yield from Figures.in_steps()
+        yield
         self._presets = None
         self.tours = TourPanel(apply_settings, self._place_tour) if apply_settings is not None else None
         self.volume = None  # the eps_v plot, built the first time a view has chi > 0

@@ -32,6 +32,7 @@ from .notebook import ExplorerTabs
 from .plots import MODEL_ORDER
 from .state import (CURSOR_STEPS, DEFAULT_VALUES, INPUTS, RESET, VIEW_SETTINGS, SessionState,
                     control_of, explore_kwargs, models_of)
+from .turns import servable_in_parts
 from .workarounds import drop_links, served
 
 log = logging.getLogger(__name__)
@@ -54,13 +55,31 @@ class Explorer(pn.viewable.Viewer):
 
     def __init__(self, session_args=None, **params):
         super().__init__(**params)
+        for _ in self._made(session_args):
+            pass
+
+    @classmethod
+    def in_steps(cls, session_args=None, **params):
+        """An Explorer made a part at a time: a generator that does one part of the work of
+        ``Explorer(session_args)`` per ``next`` (each at most about 45 ms here) and returns
+        the explorer. A server builds a session so (turns.py) to let the changes of the
+        sessions already open run in between."""
+        self = cls.__new__(cls)
+        super(Explorer, self).__init__(**params)
+        yield from self._made(session_args)
+        return self
+
+    def _made(self, session_args):
+        """The work of ``__init__``, pausing (``yield``) between its parts."""
         self.state = SessionState()
         self._view = None  # the last good rpam.Exploration
         self._tabs = None  # the layout, once built
         self._pending = None  # the scheduled text update, if any
         self._busy = False
-        self.curves = CurvesView(self.apply_preset, self.apply_settings)
-        self.controls = Controls(self.state, self._csv_download)
+        self.curves = yield from CurvesView.in_steps(self.apply_preset, self.apply_settings)
+        yield
+        self.controls = yield from Controls.in_steps(self.state, self._csv_download)
+        yield
         self.controls.widgets["csv_model"].param.watch(
             lambda e: setattr(self.controls.download, "filename", self._csv_filename()), "value")
         self.element = None  # built when its tab is first shown
@@ -412,6 +431,19 @@ class Explorer(pn.viewable.Viewer):
             drop_links(self._tabs)
 
     # --- layout ---------------------------------------------------------------------------
+    def served_in_steps(self, doc, title):
+        """Put this explorer's layout in the session's document ``doc`` as ``servable`` does,
+        a part at a time (a generator): the Explorer tab's sidebar and main column filled
+        :data:`SERVED_PART` objects per part (turns.servable_in_parts). The document then
+        holds what ``servable`` makes, the same models."""
+        tabs = self.__panel__()
+        yield
+        row = tabs[0]
+        yield from servable_in_parts(tabs, doc, title, [row, *row.objects], self.SERVED_PART)
+
+    #: Objects added to a layout per part of :meth:`served_in_steps`.
+    SERVED_PART = 3
+
     def __panel__(self):
         if self._tabs is not None:
             return self._tabs

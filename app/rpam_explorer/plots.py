@@ -19,6 +19,8 @@ from bokeh.plotting import figure
 
 import rpam
 
+from .steps import Steps
+
 #: Drawing order of the models and their colours (base colour, palette of a family).
 MODEL_ORDER = ("double-shearing", "revised-double-shearing", "cosserat", "coaxial", "free-rotating")
 COLOURS = {
@@ -289,10 +291,10 @@ def link_legend_clicks(legend, pairs):
                                 code=_TOGGLE_REAL))
 
 
-class Figures:
+class Figures(Steps):
     """The three figures of one session and their data sources (named, for the browser tests)."""
 
-    def __init__(self):
+    def _made(self):
         self._signatures = {}
         # one selection policy for every source (nothing here selects; each source would
         # otherwise carry a model of its own)
@@ -322,6 +324,7 @@ class Figures:
             LegendItem(label="D_α–D_β (strain rate)", renderers=[rD]),
         ], location="top_right"))
 
+        yield
         # --- theta_T against theta_D ---
         self.theta = figure(title="θ_T against θ_D", name="fig-theta", css_classes=["rpam-plot-theta"],
                             **common)
@@ -354,6 +357,7 @@ class Figures:
                                          line_dash=dash)
             self.r_theta[m] = _glyph(self.theta, self.src_theta[m], make(), name=f"curve-theta-{m}")
             self.r_i[m] = _glyph(self.dev, self.src_i[m], make(), name=f"curve-i-{m}")
+        yield
         for fig in (self.strain, self.theta, self.dev):
             fig.x_range.syncable = fig.y_range.syncable = False
             fig.toolbar.logo = None  # no link off this server (the explorer runs offline)

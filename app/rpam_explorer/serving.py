@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import os
 import sys
+import weakref
 from pathlib import Path
 
 #: The served script (it calls :func:`session`): inside the package, so that the installed
@@ -201,21 +202,67 @@ def process_hooks():
     guard_component_route()
 
 
-def session():
-    """What the served script runs for each browser session: the process hooks (idempotent),
-    the stylesheets pinned to this server (offline.py), Panel's settings, and one
-    :class:`~rpam_explorer.Explorer` made servable. Bokeh runs the script once per session,
-    so each session gets its own Explorer; nothing mutable lives at module level."""
+def _session_setup():
+    """What a session needs before its Explorer: the process hooks (idempotent), the
+    stylesheets pinned to this server (offline.py) and Panel's settings."""
     import panel as pn
 
-    from .explorer import Explorer
     from .offline import pin_local_resources
 
     process_hooks()  # once per process (idempotent): TCP_NODELAY, closed-socket logging
     pin_local_resources()  # stylesheets from this server even when sessions open at once
     pn.extension("filedropper", notifications=False, design="native")  # FilePond (the table upload), from this server
     pn.config.throttled = False
-    return Explorer().servable(title=TITLE)
+
+
+#: Explorers built in steps while their session was created, for the script to pick up.
+_BUILT = weakref.WeakKeyDictionary()  # document -> Explorer
+
+
+def session_in_steps(session_context):
+    """What :func:`session` does, a part at a time (a generator; turns.py runs it while the
+    session is created, the changes of the sessions already open in between)."""
+    from .explorer import Explorer
+
+    doc = session_context._document
+    _session_setup()
+    explorer = yield from Explorer.in_steps()
+    yield
+    yield from explorer.served_in_steps(doc, TITLE)
+    _BUILT[doc] = explorer
+
+
+def session():
+    """What the served script runs for each browser session: :func:`_session_setup` and one
+    :class:`~rpam_explorer.Explorer` made servable. Bokeh runs the script once per session,
+    so each session gets its own Explorer; nothing mutable lives at module level.
+
+    The first session of a process is built here, at once; it registers
+    :func:`session_in_steps` for the later sessions of its application (turns.py), which
+    are built so before the script runs, and the script then returns their Explorer."""
+    import panel as pn
+
+    from .explorer import Explorer
+    from .turns import build_in_steps
+
+    doc = pn.state.curdoc
+    built = _BUILT.pop(doc, None) if doc is not None else None
+    if built is not None:
+        return built
+    _session_setup()
+    explorer = Explorer().servable(title=TITLE)
+    app = _application_of(doc)
+    if app is not None:
+        build_in_steps(app, session_in_steps)
+    return explorer
+
+
+def _application_of(doc):
+    """The Bokeh Application serving ``doc`` (None outside a server)."""
+    ctx = getattr(doc, "session_context", None)
+    server = getattr(ctx, "server_context", None)
+    app_ctx = getattr(server, "application_context", None)
+    return getattr(app_ctx, "application", None)
 
 
 def main(args=None, *, port=None, address=None, extra=(), prefix="python -m app.serve"):

@@ -1,4 +1,4 @@
-"""Sessions of a process built one at a time, each after the work already waiting.
+"""Sessions of a process built one at a time, each in steps between the other work waiting.
 
 When a class opens the link together, every websocket that connects builds its session:
 the app script and its document, about 0.3 s of the process's time (docs/deployment.md),
@@ -13,9 +13,14 @@ the session (its documented contract). Here that future first waits for its turn
 build at a time in the process, in the order the websockets came. Before each build, the
 loop runs every callback already waiting, and those that become ready meanwhile (another
 session's change, a page's GET, a document being pulled), until nothing else is ready, at
-most :data:`MAX_YIELDS` times. A change then waits for at most the one build under way,
-not the whole queue. Nothing is built twice or dropped, and the order of the builds is the
-order of the connections, so the last student waits no longer than before.
+most :data:`MAX_YIELDS` times. Nothing is built twice or dropped, and the builds go in the
+order of the connections.
+
+That alone leaves a change waiting for the one build under way (its p95 0.36 s). So an
+application may also say how its sessions are built in steps (:func:`build_in_steps`; the
+explorer does, serving.session_in_steps): the future then runs them itself, a part of at
+most a few tens of ms at a time, and waits again for the loop to be idle between two
+parts. The script that Bokeh runs next finds the session built and returns it.
 
 "Nothing else is ready" reads the asyncio loop's queue of ready callbacks (``_ready``, a
 private attribute of CPython's event loop); where a loop has none, a turn yields
@@ -25,7 +30,13 @@ private attribute of CPython's event loop); where a loop has none, a turn yields
 from __future__ import annotations
 
 import asyncio
+import itertools
+import logging
+import threading
 import weakref
+
+# a child of Bokeh's logger, so that the server's log shows it next to Bokeh's own lines
+log = logging.getLogger("bokeh.server.rpam_turns")
 
 #: At most this many yields before a build (a busy loop can't hold a build off for ever).
 MAX_YIELDS = 200
@@ -33,6 +44,7 @@ MAX_YIELDS = 200
 FALLBACK_YIELDS = 3
 _MARK = "_rpam_turns_applied"
 _locks = weakref.WeakKeyDictionary()  # event loop -> its lock (an asyncio.Lock is one loop's)
+_steps = weakref.WeakKeyDictionary()  # application -> how its sessions are built in steps
 
 
 def _lock(loop):
@@ -48,21 +60,58 @@ def _others_ready(loop):
     return None if ready is None else len(ready)
 
 
+async def _idle(loop):
+    """Return once nothing else ``loop`` has is ready (or after MAX_YIELDS yields)."""
+    for _ in range(MAX_YIELDS):
+        await asyncio.sleep(0)
+        waiting = _others_ready(loop)
+        if waiting is None:
+            for _ in range(FALLBACK_YIELDS - 1):
+                await asyncio.sleep(0)
+            return
+        if waiting == 0:
+            return
+
+
 async def turn():
     """Return when it is this build's turn: the builds before it are done and nothing else
     the loop has is ready. Return at once and build right after (synchronously), so that no
     other build starts in between."""
     loop = asyncio.get_running_loop()
     async with _lock(loop):
-        for _ in range(MAX_YIELDS):
-            await asyncio.sleep(0)
-            waiting = _others_ready(loop)
-            if waiting is None:
-                for _ in range(FALLBACK_YIELDS - 1):
-                    await asyncio.sleep(0)
-                break
-            if waiting == 0:
-                break
+        await _idle(loop)
+
+
+def build_in_steps(application, steps):
+    """Build the later sessions of ``application`` (a Bokeh Application) in steps, before its
+    script runs: ``steps(session_context)`` is a generator that does one part of the build
+    per ``next``, with the session's document as Panel's current document; the loop runs what
+    is waiting between two parts. What it builds is the script's to pick up (serving.py)."""
+    _steps[application] = steps
+
+
+async def _run_steps(loop, application, session_context, steps):
+    from panel.io.state import set_curdoc, state
+
+    doc = session_context._document
+    # what Panel's initialize_document does before it runs a script: the document claimed
+    # for this thread, and the page's prefix (state.rel_path: the stylesheets' URLs)
+    state._thread_id_[doc] = threading.get_ident()
+    application._set_session_prefix(doc)
+    parts = steps(session_context)
+    for k in itertools.count():
+        try:
+            with set_curdoc(doc):
+                next(parts)
+        except StopIteration:
+            log.info("session %s built in %d steps", getattr(session_context, "id", "?"), k)
+            return
+        except Exception:  # the script then builds the session as it would without steps
+            log.exception("building a session in steps failed; its script builds it instead")
+            parts.close()
+            doc.clear()
+            return
+        await _idle(loop)
 
 
 def build_in_turns():
@@ -75,16 +124,64 @@ def build_in_turns():
     original = Application.on_session_created
 
     async def on_session_created(self, session_context):
-        await turn()
-        # Panel's hooks, then Bokeh's handlers, then (in Bokeh's create_session_if_needed)
-        # the app script: no suspension from here on, so this build runs before the next turn
-        return await original(self, session_context)
+        loop = asyncio.get_running_loop()
+        async with _lock(loop):
+            await _idle(loop)
+            # Panel's hooks, then Bokeh's handlers: no suspension from here on ...
+            result = await original(self, session_context)
+            steps = _steps.get(self)
+            if steps is not None:  # ... but between the steps of the build
+                await _run_steps(loop, self, session_context, steps)
+        # then (in Bokeh's create_session_if_needed) the app script, before the next turn
+        return result
 
     on_session_created.__wrapped__ = original
     on_session_created.__doc__ = original.__doc__
     Application.on_session_created = on_session_created
     setattr(Application, _MARK, True)
     return True
+
+
+def servable_in_parts(obj, doc, title, layouts, per_part):
+    """Put the Panel object ``obj`` in the session's document ``doc`` as ``servable(title)``
+    does, a part at a time (a generator that pauses between parts): first ``obj`` with every
+    layout of ``layouts`` (Panel layouts inside ``obj``, each before those inside it) empty,
+    then each layout's objects back, ``per_part`` at a time. Panel makes the Bokeh models of
+    the objects added to a layout and keeps those it has, so the document ends with the
+    models that ``servable`` makes, the same JSON (tests/test_app.py).
+
+    As in one ``get_root``, Panel's preprocessing (the JS links) runs over the whole tree
+    once and the document collects its models once, at the end: meanwhile Bokeh's
+    ``doc.models`` is frozen (``_push_freeze``; its public ``freeze()`` would stay frozen
+    after an exception), and Panel's ``_batch_update`` is set for each part (its layouts set
+    it while they update their children, so that the preprocessing is not repeated). Each
+    part, and each JS link made, would otherwise walk every model of the document again.
+    Last, each layout and ``obj`` get their objects once more, so that Panel sizes them from
+    their children (it does so when a layout's children are set)."""
+    from panel.layout.base import Panel as Layout
+
+    held = {layout: list(layout.objects) for layout in layouts}
+    for layout in layouts:
+        layout.objects = []
+    parts = [(layout, objects[:k + per_part]) for layout, objects in held.items()
+             for k in range(0, max(len(objects), 1), per_part)]
+    parts += [(layout, None) for layout in [*reversed(layouts), obj]]
+    doc.models._push_freeze()
+    try:
+        obj.server_doc(doc, title=title)
+        root = next(r for r in doc.roots if r.ref["id"] in obj._models)
+        yield
+        for layout, objects in parts:
+            batch, Layout._batch_update = Layout._batch_update, True
+            try:
+                layout.objects = list(layout.objects if objects is None else objects)
+            finally:
+                Layout._batch_update = batch
+            yield
+        obj._preprocess(root)
+        yield
+    finally:
+        doc.models._pop_freeze()
 
 
 def is_applied():

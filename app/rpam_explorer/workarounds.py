@@ -83,13 +83,20 @@ CHECKED_ON = (
             "rpam_explorer.workarounds:slider_on_step", "1.9.6", "3.9.2",
             ("tests/test_app.py::test_a_slider_value_off_its_step_by_round_off_is_put_on_it",
              "tests/browser/test_browser.py::test_slider_move_changes_the_plotted_data")),
-    Checked("a session's build run as soon as its websocket connects, ahead of the changes of "
-            "sessions already open (panel.io.application.Application.on_session_created; "
-            "the asyncio loop's _ready queue)",
+    Checked("a session's build run in one go as soon as its websocket connects, ahead of the "
+            "changes of sessions already open (panel.io.application.Application.on_session_created, "
+            "_set_session_prefix, state._thread_id_; the asyncio loop's _ready queue)",
             "rpam_explorer.turns:build_in_turns", "1.9.6", "3.9.2",
             ("tests/test_app_turns.py::test_the_hook_wraps_panels_application_once_and_delays_its_session_creation",
              "tests/test_app_turns.py::test_builds_wait_for_the_changes_already_waiting_and_go_one_at_a_time_in_order",
+             "tests/test_app_turns.py::test_a_build_in_steps_runs_between_the_changes_and_a_failed_one_leaves_the_script_a_clean_document",
+             "tests/test_app_serve.py::test_each_page_gets_a_session_of_its_own_built_from_its_link",
              "tests/test_app_serve.py::test_main_applies_the_nodelay_hook_before_serving")),
+    Checked("a layout's Bokeh models made in one get_root, or with a walk of the document per "
+            "change (bokeh DocumentModelManager._push_freeze, panel Panel._batch_update, "
+            "Viewable._preprocess)",
+            "rpam_explorer.turns:servable_in_parts", "1.9.6", "3.9.2",
+            ("tests/test_app.py::test_a_session_built_in_steps_is_the_session_built_at_once",)),
     Checked("the /components route importing any module a URL names (ComponentResourceHandler.parse_url_path)",
             "rpam_explorer.serving:guard_component_route", "1.9.6", "3.9.2",
             ("tests/test_app_serve.py::test_components_route_imports_no_module_named_by_a_client",)),
