@@ -47,7 +47,7 @@ class Controls(Steps):
             w[name] = W.EditableFloatSlider.from_param(p[name], css_classes=[f"rpam-{name}"], **sl)
             no_debounce(w[name])
             slider_on_step(w[name])
-        yield
+            yield
         for name in NUMBERS:
             # A and omega as a person writes them (the exact value stays in the link and CSV)
             fmt = dict(format=SHOWN_FORMAT) if name in ("A", "omega") else {}

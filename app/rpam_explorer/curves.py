@@ -156,6 +156,11 @@ class CurvesView(Steps):
             sizing_mode="stretch_width",
         )
 
+    def presets_layouts(self):
+        """The layouts of the preset bar, each before those inside it (once laid out)."""
+        bar = self._presets[0]
+        return [self._presets, bar, *(o for o in bar.objects if isinstance(o, pn.Row))]
+
     def arrange(self, layout):
         """``"full"``: the strain circle and θ_T–θ_D above, i and the readouts below.
         ``"presentation"`` (a 1280×720 projector): θ_T–θ_D and i side by side in larger type,

@@ -433,23 +433,33 @@ class Explorer(pn.viewable.Viewer):
     # --- layout ---------------------------------------------------------------------------
     def served_in_steps(self, doc, title):
         """Put this explorer's layout in the session's document ``doc`` as ``servable`` does,
-        a part at a time (a generator): the Explorer tab's sidebar and main column filled
-        :data:`SERVED_PART` objects per part (turns.servable_in_parts). The document then
+        a part at a time (a generator): the Explorer tab's sidebar, main column and preset
+        bar filled :data:`SERVED_PART` objects per part (turns.servable_in_parts). The document then
         holds what ``servable`` makes, the same models."""
-        tabs = self.__panel__()
+        yield from self._laid_out()
         yield
+        tabs = self._tabs
         row = tabs[0]
-        yield from servable_in_parts(tabs, doc, title, [row, *row.objects], self.SERVED_PART)
+        presets = self.curves.presets_layouts()
+        yield from servable_in_parts(tabs, doc, title, [row, *row.objects, *presets], self.SERVED_PART)
 
     #: Objects added to a layout per part of :meth:`served_in_steps`.
     SERVED_PART = 3
 
     def __panel__(self):
+        for _ in self._laid_out():
+            pass
+        return self._tabs
+
+    def _laid_out(self):
+        """The layout (``self._tabs``), made once, pausing (``yield``) between its parts."""
         if self._tabs is not None:
-            return self._tabs
+            return
         sidebar = self.controls.sidebar()
+        yield
         explorer = pn.Row(sidebar, self.curves.panel(self.controls, sidebar), sizing_mode="stretch_width")
         self.curves.arrange(self.state.layout)
+        yield
         tabs = [("Explorer", explorer)]
         for title, attr, _ in LAZY_TABS:
             view = getattr(self, attr)
@@ -459,7 +469,6 @@ class Explorer(pn.viewable.Viewer):
             tabs.append((title, col))
         self._tabs = ExplorerTabs(*tabs, dynamic=False, sizing_mode="stretch_width", css_classes=["rpam-tabs"])
         self._tabs.param.watch(self._on_tab, "active")
-        return self._tabs
 
 
 def _call_or_log(ref, exc):
