@@ -188,3 +188,31 @@ def test_a_build_in_steps_runs_between_the_changes_and_a_failed_one_leaves_the_s
     assert "step 1" in order and ctx._document.roots == []
     assert "building a session in steps failed" in caplog.text
     turns._steps.pop(app)
+
+
+def test_a_build_waits_for_a_message_being_handled_while_it_waits_on_its_socket():
+    """A change being handled waits on its socket between its parts (nothing is ready on the
+    loop then): the next build step waits for its end, not only for the ready queue to empty."""
+    from bokeh.server.views.ws import WSHandler
+
+    assert turns.build_in_turns()
+    assert WSHandler.on_message.__wrapped__ is not None  # Bokeh's handler, counted
+    order = []
+
+    async def handler(self, fragment):
+        order.append("message start")
+        await asyncio.sleep(0.01)  # the reply being written: nothing else ready meanwhile
+        order.append("message end")
+
+    counted = turns._counted(handler)
+
+    async def main():
+        message = asyncio.ensure_future(counted(None, "fragment"))
+        await asyncio.sleep(0)
+        assert turns._handling[0] == 1
+        await _build(order, "a")
+        await message
+        assert turns._handling[0] == 0
+
+    run_in_thread(main, 60)
+    assert order == ["message start", "message end", "build a"], order

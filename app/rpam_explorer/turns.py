@@ -12,7 +12,8 @@ Bokeh's ``Application.on_session_created`` may return a future that delays the c
 the session (its documented contract). Here that future first waits for its turn: one
 build at a time in the process, in the order the websockets came. Before each build, the
 loop runs every callback already waiting, and those that become ready meanwhile (another
-session's change, a page's GET, a document being pulled), until nothing else is ready, at
+session's change, a page's GET, a document being pulled), until nothing else is ready and
+no websocket message is being handled (a change waits on its socket between its parts), at
 most :data:`MAX_YIELDS` times. Nothing is built twice or dropped, and the builds go in the
 order of the connections.
 
@@ -42,9 +43,12 @@ log = logging.getLogger("bokeh.server.rpam_turns")
 MAX_YIELDS = 200
 #: Yields before a build where the loop's ready queue can't be read.
 FALLBACK_YIELDS = 3
+#: While a message is being handled and nothing is ready, look again after this [s].
+HANDLING_WAIT_S = 0.0005
 _MARK = "_rpam_turns_applied"
 _locks = weakref.WeakKeyDictionary()  # event loop -> its lock (an asyncio.Lock is one loop's)
 _steps = weakref.WeakKeyDictionary()  # application -> how its sessions are built in steps
+_handling = [0]  # websocket messages of this process being handled now
 
 
 def _lock(loop):
@@ -61,7 +65,8 @@ def _others_ready(loop):
 
 
 async def _idle(loop):
-    """Return once nothing else ``loop`` has is ready (or after MAX_YIELDS yields)."""
+    """Return once nothing else ``loop`` has is ready and no websocket message is being
+    handled (or after MAX_YIELDS yields)."""
     for _ in range(MAX_YIELDS):
         await asyncio.sleep(0)
         waiting = _others_ready(loop)
@@ -70,7 +75,9 @@ async def _idle(loop):
                 await asyncio.sleep(0)
             return
         if waiting == 0:
-            return
+            if not _handling[0]:
+                return
+            await asyncio.sleep(HANDLING_WAIT_S)  # its next part waits for the socket
 
 
 async def turn():
@@ -117,6 +124,7 @@ async def _run_steps(loop, application, session_context, steps):
 def build_in_turns():
     """Make every Panel application of this process wait :func:`turn` before it creates a
     session. Idempotent; returns True once the hook is in place."""
+    from bokeh.server.views.ws import WSHandler
     from panel.io.application import Application
 
     if getattr(Application, _MARK, False):
@@ -138,8 +146,26 @@ def build_in_turns():
     on_session_created.__wrapped__ = original
     on_session_created.__doc__ = original.__doc__
     Application.on_session_created = on_session_created
+    WSHandler.on_message = _counted(WSHandler.on_message)
     setattr(Application, _MARK, True)
     return True
+
+
+def _counted(on_message):
+    """Bokeh's handler of a websocket message (a fragment; Tornado awaits it before it reads
+    the next), counted in ``_handling`` while it runs: a change being handled waits on its
+    socket between its parts, and a build's next step should not go in there."""
+
+    async def counted(self, fragment):
+        _handling[0] += 1
+        try:
+            return await on_message(self, fragment)
+        finally:
+            _handling[0] -= 1
+
+    counted.__wrapped__ = on_message
+    counted.__doc__ = on_message.__doc__
+    return counted
 
 
 def servable_in_parts(obj, doc, title, layouts, per_part):

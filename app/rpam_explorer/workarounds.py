@@ -85,11 +85,13 @@ CHECKED_ON = (
              "tests/browser/test_browser.py::test_slider_move_changes_the_plotted_data")),
     Checked("a session's build run in one go as soon as its websocket connects, ahead of the "
             "changes of sessions already open (panel.io.application.Application.on_session_created, "
-            "_set_session_prefix, state._thread_id_; the asyncio loop's _ready queue)",
+            "_set_session_prefix, state._thread_id_; bokeh WSHandler.on_message; the asyncio "
+            "loop's _ready queue)",
             "rpam_explorer.turns:build_in_turns", "1.9.6", "3.9.2",
             ("tests/test_app_turns.py::test_the_hook_wraps_panels_application_once_and_delays_its_session_creation",
              "tests/test_app_turns.py::test_builds_wait_for_the_changes_already_waiting_and_go_one_at_a_time_in_order",
              "tests/test_app_turns.py::test_a_build_in_steps_runs_between_the_changes_and_a_failed_one_leaves_the_script_a_clean_document",
+             "tests/test_app_turns.py::test_a_build_waits_for_a_message_being_handled_while_it_waits_on_its_socket",
              "tests/test_app_serve.py::test_each_page_gets_a_session_of_its_own_built_from_its_link",
              "tests/test_app_serve.py::test_main_applies_the_nodelay_hook_before_serving")),
     Checked("a layout's Bokeh models made in one get_root, or with a walk of the document per "
