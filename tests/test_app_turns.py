@@ -201,7 +201,7 @@ def test_a_build_waits_for_a_message_being_handled_while_it_waits_on_its_socket(
 
     async def handler(self, fragment):
         order.append("message start")
-        await asyncio.sleep(0.01)  # the reply being written: nothing else ready meanwhile
+        await asyncio.sleep(0.002)  # the reply being written: nothing else ready meanwhile
         order.append("message end")
 
     counted = turns._counted(handler)
@@ -216,3 +216,29 @@ def test_a_build_waits_for_a_message_being_handled_while_it_waits_on_its_socket(
 
     run_in_thread(main, 60)
     assert order == ["message start", "message end", "build a"], order
+
+
+def test_a_message_that_stays_in_hand_holds_a_build_off_only_a_few_waits(monkeypatch):
+    """A client that reads its replies slowly keeps its message in hand: a build waits for
+    it at most HANDLING_WAITS times per step, then goes on."""
+    monkeypatch.setattr(turns, "HANDLING_WAITS", 3)
+    order = []
+    release = []
+
+    async def handler(self, fragment):
+        order.append("message start")
+        await release[0]  # never set until the build is done
+        order.append("message end")
+
+    counted = turns._counted(handler)
+
+    async def main():
+        release.append(asyncio.get_running_loop().create_future())
+        message = asyncio.ensure_future(counted(None, "fragment"))
+        await asyncio.sleep(0)
+        await _build(order, "a")
+        release[0].set_result(None)
+        await message
+
+    run_in_thread(main, 60)
+    assert order == ["message start", "build a", "message end"], order

@@ -43,8 +43,11 @@ log = logging.getLogger("bokeh.server.rpam_turns")
 MAX_YIELDS = 200
 #: Yields before a build where the loop's ready queue can't be read.
 FALLBACK_YIELDS = 3
-#: While a message is being handled and nothing is ready, look again after this [s].
+#: While a message is being handled and nothing is ready, look again after this [s], at
+#: most HANDLING_WAITS times (a client that reads its replies slowly keeps its message
+#: "being handled": it can't hold a build off for more than about 10 ms a step).
 HANDLING_WAIT_S = 0.0005
+HANDLING_WAITS = 20
 _MARK = "_rpam_turns_applied"
 _locks = weakref.WeakKeyDictionary()  # event loop -> its lock (an asyncio.Lock is one loop's)
 _steps = weakref.WeakKeyDictionary()  # application -> how its sessions are built in steps
@@ -66,7 +69,8 @@ def _others_ready(loop):
 
 async def _idle(loop):
     """Return once nothing else ``loop`` has is ready and no websocket message is being
-    handled (or after MAX_YIELDS yields)."""
+    handled (or after MAX_YIELDS yields, of which at most HANDLING_WAITS for a message)."""
+    waits = 0
     for _ in range(MAX_YIELDS):
         await asyncio.sleep(0)
         waiting = _others_ready(loop)
@@ -75,15 +79,17 @@ async def _idle(loop):
                 await asyncio.sleep(0)
             return
         if waiting == 0:
-            if not _handling[0]:
+            if not _handling[0] or waits >= HANDLING_WAITS:
                 return
+            waits += 1
             await asyncio.sleep(HANDLING_WAIT_S)  # its next part waits for the socket
 
 
 async def turn():
-    """Return when it is this build's turn: the builds before it are done and nothing else
-    the loop has is ready. Return at once and build right after (synchronously), so that no
-    other build starts in between."""
+    """Return when it is this build's turn: the builds before it are done, nothing else the
+    loop has is ready and no message is being handled (:func:`_idle`). Build right after
+    (synchronously), so that no other build starts in between. (The hook of
+    :func:`build_in_turns` keeps the turn through the steps of a build.)"""
     loop = asyncio.get_running_loop()
     async with _lock(loop):
         await _idle(loop)
@@ -122,8 +128,10 @@ async def _run_steps(loop, application, session_context, steps):
 
 
 def build_in_turns():
-    """Make every Panel application of this process wait :func:`turn` before it creates a
-    session. Idempotent; returns True once the hook is in place."""
+    """Make every Panel application of this process create its sessions in turns (as
+    :func:`turn`), each in the steps registered for its application (:func:`build_in_steps`)
+    if any, and count the websocket messages being handled (:func:`_counted`). Idempotent;
+    returns True once the hooks are in place."""
     from bokeh.server.views.ws import WSHandler
     from panel.io.application import Application
 
