@@ -61,8 +61,8 @@ class Explorer(pn.viewable.Viewer):
     @classmethod
     def in_steps(cls, session_args=None, **params):
         """An Explorer made a part at a time: a generator that does one part of the work of
-        ``Explorer(session_args)`` per ``next`` (each at most about 45 ms here) and returns
-        the explorer. A server builds a session so (turns.py) to let the changes of the
+        ``Explorer(session_args)`` per ``next`` (each at most about 15 ms in-process) and
+        returns the explorer. A server builds a session so (turns.py) to let the changes of the
         sessions already open run in between."""
         self = cls.__new__(cls)
         super(Explorer, self).__init__(**params)
@@ -434,8 +434,8 @@ class Explorer(pn.viewable.Viewer):
     def served_in_steps(self, doc, title):
         """Put this explorer's layout in the session's document ``doc`` as ``servable`` does,
         a part at a time (a generator): the Explorer tab's sidebar, main column and preset
-        bar filled :data:`SERVED_PART` objects per part (turns.servable_in_parts). The document then
-        holds what ``servable`` makes, the same models."""
+        bar filled :data:`SERVED_PART` objects per part (turns.servable_in_parts). The
+        document then holds what ``servable`` makes, the same models."""
         yield from self._laid_out()
         yield
         tabs = self._tabs
