@@ -19,11 +19,10 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "app"))
 pytest.importorskip("panel")
 
-from rpam_explorer import serving  # noqa: E402
-from rpam_explorer import turns  # noqa: E402
+from rpam_explorer import serving, turns  # noqa: E402
+from rpam_explorer.nodelay import apply_nodelay, is_applied  # noqa: E402
 
 from ._threads import run_in_thread as _run_in_thread  # noqa: E402
-from rpam_explorer.nodelay import apply_nodelay, is_applied  # noqa: E402
 
 SERVED_PY = ROOT / "tests" / "browser" / "served.py"
 _spec = importlib.util.spec_from_file_location("rpam_browser_served", SERVED_PY)

@@ -1,5 +1,6 @@
 """Sessions built in turns (app/rpam_explorer/turns.py): one build at a time per process, each
-after the callbacks already waiting on the event loop. Not timed: the order of what runs."""
+after the callbacks already waiting on the event loop and the messages being handled, in the
+steps its application registered. Not timed: the order of what runs."""
 
 from __future__ import annotations
 
@@ -108,7 +109,7 @@ def test_the_hook_wraps_panels_application_once_and_delays_its_session_creation(
     from panel.io.state import state
 
     # Panel's own creation hooks (a server started earlier in this process registers some)
-    # need a whole session; what is timed here is only when the creation runs
+    # need a whole session; what is checked here is only when the creation runs
     monkeypatch.setattr(state, "_on_session_created_internal", [])
     monkeypatch.setattr(state, "_on_session_created", [])
 
