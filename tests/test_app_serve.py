@@ -153,6 +153,11 @@ def test_main_applies_the_nodelay_hook_before_serving(monkeypatch):
     for name in served_only:
         monkeypatch.setenv(name, "")
         monkeypatch.delenv(name)
+    # and the gc policy (gcpolicy.enable): frozen objects are invisible to gc.get_objects,
+    # so a later test counting live Explorers (test_app_memory.py) would count none
+    from rpam_explorer import gcpolicy
+
+    monkeypatch.setitem(gcpolicy._state, "enabled", gcpolicy._state["enabled"])
     assert serving.main(serving.argv(port=5999)) == 0
     assert seen["nodelay"] and seen["turns"] and seen["argv"][:2] == ["panel", "serve"]
     assert [os.environ.get(n) for n in served_only] == ["false", "false", "server"]

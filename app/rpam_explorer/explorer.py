@@ -32,6 +32,7 @@ from .notebook import ExplorerTabs
 from .plots import MODEL_ORDER
 from .state import (CURSOR_STEPS, DEFAULT_VALUES, INPUTS, RESET, VIEW_SETTINGS, SessionState,
                     control_of, explore_kwargs, models_of)
+from .steps import Steps
 from .turns import servable_in_parts
 from .workarounds import drop_links, served
 
@@ -50,27 +51,17 @@ LAZY_TABS = (("Element", "element", ElementView), ("Lock map", "lockmap", LockMa
              ("Calibrate h", "calibration", CalibrationView), ("Data", "data", DataView))
 
 
-class Explorer(pn.viewable.Viewer):
-    """RPAM explorer for one session: settings in, live plots out."""
+class Explorer(Steps, pn.viewable.Viewer):
+    """RPAM explorer for one session: settings in, live plots out.
 
-    def __init__(self, session_args=None, **params):
-        super().__init__(**params)
-        for _ in self._made(session_args):
-            pass
+    ``Explorer(session_args)`` builds it at once; ``Explorer.in_steps(session_args)`` (a
+    generator, steps.Steps) a part at a time, at most about 15 ms each in-process: a server
+    builds a session so (turns.py), to let the changes of the sessions already open run in
+    between."""
 
-    @classmethod
-    def in_steps(cls, session_args=None, **params):
-        """An Explorer made a part at a time: a generator that does one part of the work of
-        ``Explorer(session_args)`` per ``next`` (each at most about 15 ms in-process) and
-        returns the explorer. A server builds a session so (turns.py) to let the changes of the
-        sessions already open run in between."""
-        self = cls.__new__(cls)
-        super(Explorer, self).__init__(**params)
-        yield from self._made(session_args)
-        return self
-
-    def _made(self, session_args):
-        """The work of ``__init__``, pausing (``yield``) between its parts."""
+    def _made(self, session_args=None, **params):
+        """The work of building the explorer, pausing (``yield``) between its parts."""
+        pn.viewable.Viewer.__init__(self, **params)
         self.state = SessionState()
         self._view = None  # the last good rpam.Exploration
         self._tabs = None  # the layout, once built

@@ -31,6 +31,7 @@ private attribute of CPython's event loop); where a loop has none, a turn yields
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import itertools
 import logging
 import threading
@@ -85,14 +86,23 @@ async def _idle(loop):
             await asyncio.sleep(HANDLING_WAIT_S)  # its next part waits for the socket
 
 
-async def turn():
-    """Return when it is this build's turn: the builds before it are done, nothing else the
-    loop has is ready and no message is being handled (:func:`_idle`). Build right after
-    (synchronously), so that no other build starts in between. (The hook of
-    :func:`build_in_turns` keeps the turn through the steps of a build.)"""
+@contextlib.asynccontextmanager
+async def _turn():
+    """This build's turn, held for the ``async with`` block: entered once the builds before
+    it are done, nothing else the loop has is ready and no message is being handled
+    (:func:`_idle`); the next build waits until the block ends."""
     loop = asyncio.get_running_loop()
     async with _lock(loop):
         await _idle(loop)
+        yield loop
+
+
+async def turn():
+    """Return when it is this build's turn (:func:`_turn`). Build right after
+    (synchronously), so that no other build starts in between. (The hook of
+    :func:`build_in_turns` holds the turn through the steps of a build.)"""
+    async with _turn():
+        pass
 
 
 def build_in_steps(application, steps):
@@ -140,9 +150,7 @@ def build_in_turns():
     original = Application.on_session_created
 
     async def on_session_created(self, session_context):
-        loop = asyncio.get_running_loop()
-        async with _lock(loop):
-            await _idle(loop)
+        async with _turn() as loop:
             # Panel's hooks, then Bokeh's handlers: no suspension from here on ...
             result = await original(self, session_context)
             steps = _steps.get(self)
