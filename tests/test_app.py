@@ -602,6 +602,56 @@ def test_cached_bokeh_defaults_serialise_the_same_document():
         defaults.cache_stable_defaults()
 
 
+def test_a_walk_finds_the_models_bokehs_own_walk_finds_in_its_order():
+    """defaults.py's walk (values taken from where a plain descriptor's read takes them,
+    immutable defaults skipped) finds the models Bokeh's own walk finds, in the same order:
+    over a session's document as opened, after changes that set, replace and empty its
+    containers, and for a themed model; a required property left unset is refused as by
+    Bokeh."""
+    import bokeh.model.util as model_util
+    from bokeh.core.property.descriptors import UnsetValueError
+    from bokeh.models import Div, Slider
+    from bokeh.models.dom import HTML
+    from bokeh.themes import Theme
+
+    from rpam_explorer import defaults
+
+    assert defaults.cache_stable_defaults()
+    ours = (model_util.visit_immediate_value_references,
+            model_util.visit_value_and_its_immediate_references)
+    bokehs = (defaults._originals["visit_immediate_value_references"],
+              defaults._originals["visit_value_and_its_immediate_references"])
+    assert ours[0] is not bokehs[0] and ours[1] is not bokehs[1]
+
+    def walked(*roots, walk):
+        model_util.visit_immediate_value_references, model_util.visit_value_and_its_immediate_references = walk
+        try:
+            return [m.id for m in model_util.collect_models(*roots)]
+        finally:
+            model_util.visit_immediate_value_references, model_util.visit_value_and_its_immediate_references = ours
+
+    def same(*roots):
+        mine = walked(*roots, walk=ours)  # ours first: Bokeh's reads make the lazy containers
+        assert mine == walked(*roots, walk=bokehs)
+        return mine
+
+    ex, doc = _opened()
+    found = same(*doc.roots)
+    assert len(found) == len(doc.models) > 300
+    ex.state.chi = 5.0  # the eps_v plot made and placed
+    ex.state.family = "phi"
+    ex.state.models = ["double-shearing"]
+    assert len(same(*doc.roots)) > len(found)
+    themed = Slider(start=0, end=1, value=0.5, tags=[Div(text="in a list")])
+    Theme(json={"attrs": {"Slider": {"title": "themed"}}}).apply_to_model(themed)
+    assert len(same(themed)) == 2
+    unset = HTML()
+    unset.properties_with_values(include_defaults=False, include_undefined=True)  # holds Undefined
+    for walk in (ours, bokehs):
+        with pytest.raises(UnsetValueError):
+            walked(unset, walk=walk)
+
+
 def test_a_session_built_in_steps_is_the_session_built_at_once():
     """serving.session_in_steps (what turns.py runs while a session is created, a part per
     step) puts the same document in place as the served script's one go (an Explorer made

@@ -48,6 +48,17 @@ reads; serialising reads only the properties that are set, per-instance, themed 
 default is such a container and which is neither set, made, nor themed. What a property
 holds when read, what is serialised and which models a walk finds are Bokeh's: the tests
 compare them with Bokeh's own code for every model class and for a session's document.
+
+A walk over a document (Bokeh's ``collect_models``: adding a root, ``doc.models`` after a
+freeze, Panel's JS-link scan, ``select``) read every property that may hold a model through
+its descriptor, and looked up which those are, each time, for each model: about 30 µs per
+model, 10 ms per walk of a session's 320 models, three such walks per session. The walk now
+takes, for a plain property (exactly Bokeh's ``PropertyDescriptor``, whose read returns the
+value set, else the per-instance default made, else the default), the value from where that
+read would take it; skips a default remembered here as immutable (it holds no model); and
+hoists Bokeh's per-call import and type tests out of the value visitor (numbers, strings,
+None and arrays hold no model: Bokeh does not look into arrays). Themed and other
+descriptors are read as before. The same models are found in the same order (a test).
 """
 
 from __future__ import annotations
@@ -169,11 +180,34 @@ def _plan(cls, obj):
     return plan
 
 
+_ref_plans: dict = {}
+
+
+def _ref_plan(cls):
+    """``cls``'s properties that may hold a model, in Bokeh's order, as (name, descriptor,
+    plain): plain when the descriptor is exactly Bokeh's ``PropertyDescriptor``, whose read
+    returns the value set, else the per-instance default made, else the default."""
+    plan = _ref_plans.get(cls)
+    if plan is None:
+        from bokeh.core.property.descriptors import PropertyDescriptor
+
+        plan = []
+        for name in cls.properties_with_refs():
+            desc = cls.lookup(name)
+            plan.append((name, desc, type(desc) is PropertyDescriptor))
+        plan = _ref_plans[cls] = tuple(plan)
+    return plan
+
+
 def _lazy_empty_containers():
     """Empty container defaults made when first read (see the module's docstring)."""
+    from dataclasses import is_dataclass
+
     import bokeh.model.util as model_util
+    import numpy as np
     from bokeh.core.has_props import HasProps
     from bokeh.core.property.descriptors import UnsetValueError
+    from bokeh.model import Model
     from bokeh.core.property.singletons import Intrinsic, Undefined
     from bokeh.core.property.wrappers import PropertyValueContainer
 
@@ -183,6 +217,8 @@ def _lazy_empty_containers():
     query = HasProps.query_properties_with_values
     visit_refs = model_util.visit_immediate_value_references
     visit_value = model_util.visit_value_and_its_immediate_references
+    # values that hold no model: Bokeh's scalars, and arrays (which it does not look into)
+    _NO_REFS = frozenset({int, float, str, bool, type(None), np.ndarray})
 
     def __init__(self, **properties):  # Bokeh's, but for the lazy containers
         super(HasProps, self).__init__()
@@ -232,21 +268,55 @@ def _lazy_empty_containers():
 
     def visit_immediate_value_references(value, visitor):
         if isinstance(value, HasProps):
-            lazy = _plan(value.__class__, value)[1]
+            cls = value.__class__
+            lazy = _plan(cls, value)[1]
             made, per_instance = value._property_values, value._unstable_default_values
             themed = value.themed_values() or ()
-            for attr in value.properties_with_refs():
-                if attr in lazy and attr not in made and attr not in per_instance and attr not in themed:
+            for attr, desc, plain in _ref_plan(cls):
+                if plain and attr not in themed:
+                    # what Bokeh's read of a plain descriptor returns, without the read (an
+                    # Undefined value is read, for Bokeh's refusal)
+                    held = made.get(attr, _MISSING)
+                    if held is _MISSING:
+                        held = per_instance.get(attr, _MISSING)
+                    if held is not _MISSING and held is not Undefined:
+                        visit_value_fast(held, visitor)
+                        continue
+                    if held is _MISSING and (attr in lazy or (desc, cls) in _cache):
+                        continue  # an empty container not made yet, or an immutable default
+                elif attr in lazy and attr not in made and attr not in per_instance and attr not in themed:
                     continue  # an empty container not made yet: no model in it
-                visit_value(getattr(value, attr), visitor)
+                visit_value_fast(getattr(value, attr), visitor)
         else:
-            visit_value(value, visitor)
+            visit_value_fast(value, visitor)
+
+    def visit_value_fast(obj, visitor):  # Bokeh's, with its imports and type tests hoisted
+        typ = type(obj)
+        if typ in _NO_REFS:
+            return
+        if typ is list or issubclass(typ, (list, tuple)):
+            for item in obj:
+                visit_value_fast(item, visitor)
+        elif issubclass(typ, dict):
+            for key, item in obj.items():
+                visit_value_fast(key, visitor)
+                visit_value_fast(item, visitor)
+        elif issubclass(typ, HasProps):
+            if issubclass(typ, Model):
+                visitor(obj)
+            else:
+                visit_immediate_value_references(obj, visitor)
+        elif is_dataclass(obj):
+            for _, item in model_util.entries(obj):
+                visit_value_fast(item, visitor)
 
     _originals.update({"HasProps.__init__": init, "query_properties_with_values": query,
-                       "visit_immediate_value_references": visit_refs})
+                       "visit_immediate_value_references": visit_refs,
+                       "visit_value_and_its_immediate_references": visit_value})
     HasProps.__init__ = __init__
     HasProps.query_properties_with_values = query_properties_with_values
     model_util.visit_immediate_value_references = visit_immediate_value_references
+    model_util.visit_value_and_its_immediate_references = visit_value_fast
 
 
 def uninstall():
@@ -271,7 +341,10 @@ def uninstall():
         HasProps.__init__ = _originals.pop("HasProps.__init__")
         HasProps.query_properties_with_values = _originals.pop("query_properties_with_values")
         model_util.visit_immediate_value_references = _originals.pop("visit_immediate_value_references")
+        model_util.visit_value_and_its_immediate_references = _originals.pop(
+            "visit_value_and_its_immediate_references")
     _plans.clear()
+    _ref_plans.clear()
 
 
 def cached_values():

@@ -52,11 +52,14 @@ CHECKED_ON = (
             "HasProps.themed_values, HasProps._overridden_defaults, "
             "PropertyDescriptor.has_unstable_default), and every empty container default made "
             "with its model, read to be serialised and walked (HasProps.__init__, "
-            "HasProps.query_properties_with_values, bokeh.model.util.visit_immediate_value_references)",
+            "HasProps.query_properties_with_values, bokeh.model.util.visit_immediate_value_references), "
+            "and each walk reading every property that may hold a model through its descriptor "
+            "(bokeh.model.util.visit_value_and_its_immediate_references)",
             "rpam_explorer.defaults:cache_stable_defaults", "1.9.6", "3.9.2",
             ("tests/test_app.py::test_cached_bokeh_defaults_serialise_the_same_document",
              "tests/test_app.py::test_bokehs_theme_and_override_lookups_answer_as_bokehs_own",
-             "tests/test_app.py::test_empty_container_defaults_made_when_read_serialise_and_walk_as_bokehs_own")),
+             "tests/test_app.py::test_empty_container_defaults_made_when_read_serialise_and_walk_as_bokehs_own",
+             "tests/test_app.py::test_a_walk_finds_the_models_bokehs_own_walk_finds_in_its_order")),
     Checked("CDN stylesheets while a session's dist_url is unset (Document._template_variables, "
             "panel.io.resources.RESOURCE_MODE)",
             "rpam_explorer.offline:pin_local_resources", "1.9.6", "3.9.2",
