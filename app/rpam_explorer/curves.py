@@ -141,10 +141,12 @@ class CurvesView(Steps):
         self.show_controls.param.watch(lambda e: setattr(self._sidebar, "visible", e.new), "value")
         one_message(self.show_controls)
         presets = pn.Column(
-            pn.FlexBox(pn.pane.Markdown("**Presets — the paper's figures:**", margin=(0, 10)),
-                       pn.Row(*self.preset_buttons), *([self.tours.button] if self.tours else []),
-                       w["layout"], self.show_controls,
-                       flex_wrap="wrap", align_items="center", sizing_mode="stretch_width"),
+            # a Row that wraps (Panel's FlexBox is a ReactiveHTML: a template compiled and
+            # its stylesheets for every session, 4 % of a session's build in-process)
+            pn.Row(pn.pane.Markdown("**Presets — the paper's figures:**", margin=(0, 10)),
+                   pn.Row(*self.preset_buttons), *([self.tours.button] if self.tours else []),
+                   w["layout"], self.show_controls,
+                   styles={"flex-wrap": "wrap", "align-items": "center"}, sizing_mode="stretch_width"),
             self.caption, *([self.tours.area] if self.tours and self.tours.area is not None else []),
         )
         self._presets = presets
