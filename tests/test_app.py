@@ -251,7 +251,7 @@ def test_slider_changes_skip_panels_busy_counter(ex):
     pn.state.param.watch(lambda e: flips.append(e.new), "busy")
     try:
         for name in ("phi", "h", "theta0"):
-            ex.controls.widgets[name]._slider._process_events({"value": 31.0 if name == "phi" else 1.5})
+            ex.controls.widgets[name].slider._process_events({"value": 31.0 if name == "phi" else 1.5})
         assert ex.state.phi == 31.0 and ex.state.h == 1.5 and ex.state.theta0 == 1.5
         assert flips == []
         ex.controls.widgets["family"]._process_events({"value": "phi"})  # any other widget is counted as before
@@ -276,13 +276,13 @@ def test_a_slider_value_off_its_step_by_round_off_is_put_on_it(ex):
     sent = {"phi": (34.49999999999999, 34.5), "theta0": (44.49999999999997, 44.5),
             "h": (1.9500000000000002, 1.95)}
     for name, (raw, shown) in sent.items():
-        ex.controls.widgets[name]._slider._process_events({"value": raw})
+        ex.controls.widgets[name].slider._process_events({"value": raw})
         assert getattr(ex.state, name) == shown, name
-        assert ex.controls.widgets[name]._value_edit.value == shown, name
+        assert ex.controls.widgets[name].box.value == shown, name
     assert ex.view.params["phi"] == 34.5 and ex.view.params["theta0"] == 44.5
     assert "&phi=34.5&" in query.write(ex.settings()) and "&theta0=44.5&" in query.write(ex.settings())
     assert "34.5" in ex.csv_text() and "34.49999" not in ex.csv_text()
-    ex.controls.widgets["phi"]._value_edit._process_events({"value": 34.49999999999999})
+    ex.controls.widgets["phi"].box._process_events({"value": 34.49999999999999})
     assert ex.state.phi == 34.49999999999999  # typed: the user's value
 
 
@@ -490,10 +490,11 @@ def test_every_control_handles_its_browser_changes_and_clicks_held_when_free(ex)
 #: are built when first shown). Measured 366 after issue 13's cuts (462 before), 342 with one
 #: filter shared by the renderers' views, 355 with the tour button, the chi box, the flow
 #: selector and the Data tab, 340 with the message panes made when first needed, 320 with
-#: one ticker, formatter, label policy and scale for the six axes: each model costs the
-#: server about a millisecond to make and serialise (docs/deployment.md), so a change that
-#: adds many should say why and raise this.
-MODEL_BUDGET = 325
+#: one ticker, formatter, label policy and scale for the six axes, 310 with the material
+#: sliders each a box over a slider (controls.BoxSlider) and the preset bar a Row: each
+#: model costs the server about a millisecond to make and serialise (docs/deployment.md),
+#: so a change that adds many should say why and raise this.
+MODEL_BUDGET = 315
 
 
 def _opened():
@@ -591,7 +592,7 @@ def test_cached_bokeh_defaults_serialise_the_same_document():
         assert defaults.cache_stable_defaults() and defaults.cache_stable_defaults()
         first = _document_json()  # fills the cache
         again = _document_json()  # reads it
-        assert len(defaults.cached_values()) > 500
+        assert len(defaults.cached_values()) > 400  # (property, class) pairs of the session's models
         assert all(isinstance(v, (type(None), bool, int, float, str, tuple))
                    for v in defaults.cached_values())
         for other in (first, again):  # (pytest's diff of two 0.2 MB strings takes minutes)

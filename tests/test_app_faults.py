@@ -57,8 +57,9 @@ def test_release_drops_the_link_registry_entries_of_the_session():
 
     ex = Explorer()
     ex.__panel__()
+    ex.build("element")  # the time cursor's JS link to the element view's slider
     mine = [o for o in ex._tabs.select() if o in Callback.registry]
-    assert mine  # the editable sliders register jscallbacks (so this can fail)
+    assert mine  # (so this can fail)
     ex._release()
     assert not [o for o in ex._tabs.select() if o in Callback.registry]
     assert ex.view is None

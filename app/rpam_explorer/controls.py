@@ -34,6 +34,24 @@ def pi_multiple(value, places=4):
     return f"{r:g}"
 
 
+class BoxSlider(pn.Column):
+    """A number box over a slider, both made from one parameter of the session's state: a
+    value typed in the box or set by the slider is the parameter's, and the parameter's
+    value is shown by both (a value outside the slider's range puts its handle at an end).
+
+    Panel's EditableFloatSlider looks the same but is six Panel objects (its widget, the
+    slider, the box, a label, a row, a column) with a JS callback, and kept each session's
+    opening ~10 ms longer per slider in-process; this is three. The box has no start or end
+    (a value out of range is the solver's to refuse, beside the control)."""
+
+    def __init__(self, parameter, width=300, css_classes=(), **params):
+        self.box = pn.widgets.FloatInput.from_param(parameter, start=None, end=None,
+                                                    width=width, margin=(5, 10, 0, 10))
+        self.slider = pn.widgets.FloatSlider.from_param(parameter, name="", show_value=False,
+                                                        width=width, margin=(2, 10, 5, 10))
+        super().__init__(self.box, self.slider, css_classes=list(css_classes), **params)
+
+
 class Controls(Steps):
     """The widgets of one session (``widgets[name]``) and their messages (``messages[c]``)."""
 
@@ -44,7 +62,7 @@ class Controls(Steps):
         sl = dict(width=300)
         w["models"] = W.CheckBoxGroup.from_param(p.models, inline=False, css_classes=["rpam-models"])
         for name in SLIDERS:
-            w[name] = W.EditableFloatSlider.from_param(p[name], css_classes=[f"rpam-{name}"], **sl)
+            w[name] = BoxSlider(p[name], css_classes=[f"rpam-{name}"], **sl)
             no_debounce(w[name])
             slider_on_step(w[name])
             yield

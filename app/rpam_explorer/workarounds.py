@@ -129,11 +129,12 @@ def busy_write_lock():
 def drop_links(root):
     """Forget the JS links Panel registered for the widgets under ``root``.
 
-    ``panel.links.Callback.registry`` is a class-level WeakKeyDictionary keyed by widget;
-    EditableFloatSlider registers a jscallback on its own text box whose ``args`` hold the
-    slider, which (through its watchers) holds the box and this Explorer again: the value
-    keeps its weak key alive, so without this every closed session stayed in memory for
-    the life of the process (found by benchmarks/soak.py; tests/test_app_memory.py; tests/test_app_faults.py checks the entries go).
+    ``panel.links.Callback.registry`` is a class-level WeakKeyDictionary keyed by widget; a
+    link's value holds its target, which (through its watchers) can hold the source and this
+    Explorer again (Panel's EditableFloatSlider, which the sidebar used before its
+    BoxSliders, registered such a jscallback on its own text box; the time cursor's link to
+    the element view's slider is one now): the value keeps its weak key alive, so without
+    this every closed session stayed in memory for the life of the process (found by benchmarks/soak.py; tests/test_app_memory.py; tests/test_app_faults.py checks the entries go).
     """
     from panel.links import Callback
 
@@ -180,8 +181,8 @@ def on_step(value, start, step):
 
 
 def slider_on_step(widget):
-    """The values an EditableFloatSlider's slider sends from the browser, moved onto its
-    step grid (:func:`on_step`).
+    """The values a :class:`~.controls.BoxSlider`'s slider sends from the browser, moved onto
+    its step grid (:func:`on_step`).
 
     The page's slider (noUiSlider in BokehJS) works a value out from the handle's position
     in per cent of the range: one keyboard step of φ from 35 (0.5 to 90 by 0.5) sent
@@ -190,7 +191,7 @@ def slider_on_step(widget):
     ``_process_property_change`` (private, Panel 1.x); here it is wrapped per instance on the
     slider part, so the text box, where a user types any value, is left alone. If a later
     Panel drops the method, values pass as before."""
-    s = getattr(widget, "_slider", None)
+    s = getattr(widget, "slider", None)
     handle = getattr(s, "_process_property_change", None)
     if handle is None:
         return
@@ -206,8 +207,8 @@ def slider_on_step(widget):
 
 
 def parts(widget):
-    """A widget and the widgets it is made of (an EditableFloatSlider's slider and box)."""
-    return [widget] + [getattr(widget, a) for a in ("_slider", "_value_edit") if hasattr(widget, a)]
+    """A widget and the widgets it is made of (a :class:`~.controls.BoxSlider`'s slider and box)."""
+    return [widget] + [getattr(widget, a) for a in ("slider", "box") if hasattr(widget, a)]
 
 
 def one_message(widget):
@@ -217,7 +218,7 @@ def one_message(widget):
     Panel handles a browser change in ``_change_event`` (a click in ``_process_bokeh_event``)
     while Bokeh is still writing its "OK" reply to the browser's message: the websocket's
     write lock is held, so each message made then is queued and retried after a 10 ms sleep
-    (``panel.io.document._dispatch_msgs``). An EditableFloatSlider's slider change also
+    (``panel.io.document._dispatch_msgs``). A BoxSlider's slider change also
     sets its text box (one such message) before the solve publishes the plots (another).
     Here the handling waits for the lock (the reply is written within a few milliseconds of
     the patch arriving) and runs under one ``hold`` of the document: the text box and the
