@@ -603,6 +603,52 @@ def test_cached_bokeh_defaults_serialise_the_same_document():
         defaults.cache_stable_defaults()
 
 
+def test_panels_init_params_read_once_give_panels_values():
+    """synced.py: Panel's Syncable._init_params with the synced parameters read once gives
+    Panel's values, the same objects in the same order, for every Panel class that uses it
+    and can be made without arguments (more than 60), and for the widgets of a session's
+    sidebar; a class with its own method keeps it; uninstalling gives Panel's back."""
+    import warnings
+
+    from panel.reactive import Syncable
+
+    from rpam_explorer import synced
+
+    def panel_classes(cls=Syncable):
+        for sub in cls.__subclasses__():
+            yield sub
+            yield from panel_classes(sub)
+
+    assert synced.synced_params_once() and synced.synced_params_once()
+    ours = Syncable._init_params
+    panels = ours._rpam_original
+    assert ours is not panels
+    objects = []
+    for cls in dict.fromkeys(panel_classes()):
+        if getattr(cls, "_init_params") is not ours:
+            continue  # its own method (e.g. the panes'): not replaced
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                objects.append(cls())
+        except Exception:  # abstract, or needs arguments
+            continue
+    assert len(objects) > 60
+    ex = Explorer()
+    objects += [w for w in ex.controls.widgets.values()]
+    objects += [part for w in ex.controls.widgets.values() for part in (getattr(w, "box", None), getattr(w, "slider", None)) if part]
+    for obj in objects:
+        a, b = list(ours(obj).items()), list(panels(obj).items())
+        assert [k for k, _ in a] == [k for k, _ in b], type(obj)
+        assert all(x is y or x == y for (_, x), (_, y) in zip(a, b)), type(obj)
+    synced.uninstall()
+    try:
+        assert Syncable._init_params is panels
+    finally:
+        synced.synced_params_once()
+    assert Syncable._init_params is not panels
+
+
 def test_a_walk_finds_the_models_bokehs_own_walk_finds_in_its_order():
     """defaults.py's walk (values taken from where a plain descriptor's read takes them,
     immutable defaults skipped) finds the models Bokeh's own walk finds, in the same order:

@@ -185,17 +185,20 @@ def process_hooks():
     websockets (nodelay.py), one log line for a browser that leaves mid-update
     (closed.py; the loop handler only once a loop runs, i.e. from app.py), Bokeh's
     immutable property defaults and three per-model lookups computed once, and its empty
-    container defaults made when first read (defaults.py), the sessions built one at a time
-    after the work already waiting (turns.py), and the /components guard.
+    container defaults made when first read (defaults.py), Panel's synced parameters read
+    once per model made (synced.py), the sessions built one at a time after the work already
+    waiting (turns.py), and the /components guard.
     Applied by :func:`main` and again by :func:`session`, so that ``panel serve app/app.py``
     gets them too."""
     from .closed import quiet_closed_connections, tolerate_detached_sessions
     from .defaults import cache_stable_defaults
     from .nodelay import apply_nodelay
+    from .synced import synced_params_once
     from .turns import build_in_turns
 
     apply_nodelay()
     cache_stable_defaults()
+    synced_params_once()
     build_in_turns()
     quiet_closed_connections()
     tolerate_detached_sessions()

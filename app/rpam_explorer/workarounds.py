@@ -8,6 +8,7 @@ checked on and the tests that fail when it stops working; tests/test_lock.py fai
 the ones to re-check, when the installed Panel or Bokeh is not the locked one. The
 per-process fixes are elsewhere, one module each: TCP_NODELAY on the websocket (nodelay.py),
 quiet closed connections (closed.py), Bokeh's property defaults computed once (defaults.py),
+Panel's synced parameters read once per model made (synced.py),
 the stylesheets served locally (offline.py), Bokeh's unchanged inline-style rewrites skipped
 in the browser (browser.py), sessions built in turns (turns.py), Panel's /components route
 guarded (serving.py).
@@ -60,6 +61,10 @@ CHECKED_ON = (
              "tests/test_app.py::test_bokehs_theme_and_override_lookups_answer_as_bokehs_own",
              "tests/test_app.py::test_empty_container_defaults_made_when_read_serialise_and_walk_as_bokehs_own",
              "tests/test_app.py::test_a_walk_finds_the_models_bokehs_own_walk_finds_in_its_order")),
+    Checked("the synced parameters of a Panel object listed anew for each of its parameters "
+            "as its Bokeh model is made (panel.reactive.Syncable._init_params, _synced_params)",
+            "rpam_explorer.synced:synced_params_once", "1.9.6", "3.9.2",
+            ("tests/test_app.py::test_panels_init_params_read_once_give_panels_values",)),
     Checked("CDN stylesheets while a session's dist_url is unset (Document._template_variables, "
             "panel.io.resources.RESOURCE_MODE)",
             "rpam_explorer.offline:pin_local_resources", "1.9.6", "3.9.2",
