@@ -52,13 +52,16 @@ compare them with Bokeh's own code for every model class and for a session's doc
 A walk over a document (Bokeh's ``collect_models``: adding a root, ``doc.models`` after a
 freeze, Panel's JS-link scan, ``select``) read every property that may hold a model through
 its descriptor, and looked up which those are, each time, for each model: about 30 µs per
-model, 10 ms per walk of a session's 320 models, three such walks per session. The walk now
-takes, for a plain property (exactly Bokeh's ``PropertyDescriptor``, whose read returns the
-value set, else the per-instance default made, else the default), the value from where that
-read would take it; skips a default remembered here as immutable (it holds no model); and
-hoists Bokeh's per-call import and type tests out of the value visitor (numbers, strings,
-None and arrays hold no model: Bokeh does not look into arrays). Themed and other
-descriptors are read as before. The same models are found in the same order (a test).
+model, 10 ms per walk of a session's 320 models; building a session walks it whole twice
+(Panel's JS-link scan, the collection after the freeze of its steps) and each figure once,
+and each page's GET walks the kept session's document (Panel's stylesheet patching). It now
+takes, for a plain property (exactly Bokeh's ``PropertyDescriptor``, whose read returns
+the value set, else the per-instance default made, else the default), the value from where
+that read would take it (an ``Undefined`` is read, for Bokeh's refusal); skips a default
+remembered here as immutable (it holds no model); and hoists Bokeh's per-call import and
+type tests out of the value visitor (numbers, strings, None and arrays hold no model: Bokeh
+does not look into arrays). Themed and other descriptors are read as before. The same
+models are found in the same order (a test).
 """
 
 from __future__ import annotations
@@ -207,9 +210,9 @@ def _lazy_empty_containers():
     import numpy as np
     from bokeh.core.has_props import HasProps
     from bokeh.core.property.descriptors import UnsetValueError
-    from bokeh.model import Model
     from bokeh.core.property.singletons import Intrinsic, Undefined
     from bokeh.core.property.wrappers import PropertyValueContainer
+    from bokeh.model import Model
 
     if "HasProps.__init__" in _originals:
         return
