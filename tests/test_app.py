@@ -613,6 +613,7 @@ def test_panels_init_params_read_once_give_panels_values():
     from panel.reactive import Syncable
 
     from rpam_explorer import synced
+    from rpam_explorer.workarounds import parts
 
     def panel_classes(cls=Syncable):
         for sub in cls.__subclasses__():
@@ -635,8 +636,7 @@ def test_panels_init_params_read_once_give_panels_values():
             continue
     assert len(objects) > 60
     ex = Explorer()
-    objects += [w for w in ex.controls.widgets.values()]
-    objects += [part for w in ex.controls.widgets.values() for part in (getattr(w, "box", None), getattr(w, "slider", None)) if part]
+    objects += [part for w in ex.controls.widgets.values() for part in parts(w)]
     for obj in objects:
         a, b = list(ours(obj).items()), list(panels(obj).items())
         assert [k for k, _ in a] == [k for k, _ in b], type(obj)
