@@ -4,6 +4,7 @@ The Explorer is built directly (as a served session builds it); the Bokeh source
 fills are what the browser draws, so checking them checks the plots.
 """
 
+import contextlib
 import math
 import sys
 from pathlib import Path
@@ -225,9 +226,8 @@ def test_readout_lists_every_average_as_escaped_html(ex):
 
 def test_a_change_sets_no_message_pane_that_stays_the_same(ex):
     """Each change used to set all 15 message panes; now only those whose text changes. A
-    pane is made the first time its control has a message (a session opens with the two
-    above the plots only)."""
-    assert sorted(ex.controls.messages) == ["other", "url"]
+    pane is made the first time its control has a message (a session opens with none)."""
+    assert sorted(ex.controls.messages) == []
     sets = []
     for pane in [ex.controls.messages[c] for c in ("phi", "A", "url", "other")]:
         pane.param.watch(lambda *es: sets.extend(e.name for e in es), ["object", "visible"],
@@ -240,6 +240,27 @@ def test_a_change_sets_no_message_pane_that_stays_the_same(ex):
     ex.state.A = 0.1
     assert not ex.controls.messages["A"].visible and ex.controls.messages["A"].object == ""
     assert sorted(sets) == ["object", "object", "visible", "visible"]
+
+
+def test_the_messages_above_the_plots_are_made_in_their_place_when_first_needed():
+    """The "url" and "other" panes are made when first needed, after the preset bar in the
+    main column, "url" before "other" whichever came first; one made before the layout is
+    laid out in that place too."""
+    ex = Explorer()
+    main = ex.__panel__()[0][1]
+    presets = ex.curves._presets
+    assert not any(c in ex.controls.messages for c in ("url", "other"))
+    other = ex.controls.messages["other"]
+    url = ex.controls.messages["url"]
+    at = main.objects.index(presets)
+    assert main.objects[at + 1:at + 3] == [url, other]
+    ex.controls.show({"other": "a message"})
+    assert other.visible and other.object == "a message" and not url.visible
+    early = Explorer({"phi": ["35"], "nonsense": ["1"]})  # an unknown parameter: a "url" message
+    assert "nonsense" in early.controls.messages["url"].object
+    main = early.__panel__()[0][1]
+    at = main.objects.index(early.curves._presets)
+    assert main.objects[at + 1] is early.controls.messages["url"] and "other" not in early.controls.messages
 
 
 def test_slider_changes_skip_panels_busy_counter(ex):
@@ -491,10 +512,12 @@ def test_every_control_handles_its_browser_changes_and_clicks_held_when_free(ex)
 #: filter shared by the renderers' views, 355 with the tour button, the chi box, the flow
 #: selector and the Data tab, 340 with the message panes made when first needed, 320 with
 #: one ticker, formatter, label policy and scale for the six axes, 310 with the material
-#: sliders each a box over a slider (controls.BoxSlider) and the preset bar a Row: each
+#: sliders each a box over a slider (controls.BoxSlider) and the preset bar a Row, 300
+#: with the lazy tabs' columns empty until built and the two messages above the plots
+#: made when first needed (a served session's document has one more, its template's): each
 #: model costs the server about a millisecond to make and serialise (docs/deployment.md),
 #: so a change that adds many should say why and raise this.
-MODEL_BUDGET = 315
+MODEL_BUDGET = 305
 
 
 def _opened():
@@ -542,8 +565,12 @@ def test_hidden_tabs_are_built_when_first_shown():
     assert ex.lockmap is None and ex.calibration is None and ex.element is None
     assert "fig-lockmap" not in names() and "Calibrate h (rpam.calibrate_h)" not in labels()
     assert "fig-element" not in names() and "element-frames" not in names()
+    cols = ex._lazy_cols  # until built: empty, with Panel's loading spinner
+    assert all(c.loading and c.objects == [] for c in cols.values())
     ex._tabs.active = 3  # Calibrate h
     assert ex.calibration is not None and ex.lockmap is None
+    assert not cols["calibration"].loading and len(cols["calibration"].objects) == 1
+    assert cols["lockmap"].loading and cols["lockmap"].objects == []
     assert "Calibrate h (rpam.calibrate_h)" in labels()  # now in the document
     ex._tabs.active = 2  # Lock map
     assert ex.element is None
@@ -564,7 +591,12 @@ def test_the_sessions_document_passes_bokehs_integrity_checks():
     for tab in (1, 2, 3):
         ex._tabs.active = tab
     issues = check_integrity(list(doc.models))
-    assert issues.error == [] and issues.warning == []
+    # empty by design (filled when first needed): the tab not shown yet, the eps_v plot's row
+    placeholders = [ex._lazy_cols["data"], ex.curves._volume_row]
+    ids = {m.id for p in placeholders for m, _ in p._models.values()}
+    empty = [w for w in issues.warning if w.name == "EMPTY_LAYOUT"]
+    assert issues.error == [] and len(empty) == 2 and not [w for w in issues.warning if w not in empty]
+    assert {w.extra.split("'")[1] for w in empty} == ids
 
 
 def _document_json(doc=None):
@@ -684,7 +716,7 @@ def test_a_walk_finds_the_models_bokehs_own_walk_finds_in_its_order():
 
     ex, doc = _opened()
     found = same(*doc.roots)
-    assert len(found) == len(doc.models) > 300
+    assert len(found) == len(doc.models) > 250
     ex.state.chi = 5.0  # the eps_v plot made and placed
     ex.state.family = "phi"
     ex.state.models = ["double-shearing"]
@@ -736,6 +768,55 @@ def test_a_session_built_in_steps_is_the_session_built_at_once():
         k = next(k for k, (x, y) in enumerate(zip(a, b)) if x != y)
         pytest.fail(f"differs at {k}: {a[k - 200:k + 100]!r} / {b[k - 200:k + 100]!r}")
     assert stepped._document.title == serving.TITLE
+
+
+def test_a_session_built_without_bokehs_validation_is_the_same_document():
+    """unvalidated.py: a session built with Bokeh's property checks off (as each step of a
+    served build is) is the same JSON, model for model, as one built with them on, for the
+    default settings and for a link's (dilatancy, a family, another flow, the presentation
+    layout); a property Bokeh converts (a figure's title given as text) is still converted;
+    the checks are back on after each step, a failing one included."""
+    from bokeh.core.property.bases import Property
+    from bokeh.document import Document
+    from bokeh.models import Slider
+    from bokeh.plotting import figure
+
+    from rpam_explorer.unvalidated import steps_unvalidated, unvalidated
+
+    def built(args, check):
+        doc = Document()
+        with contextlib.nullcontext() if check else unvalidated():
+            ex = Explorer(args)
+            doc.add_root(ex.__panel__().get_root(doc))
+        assert Property._should_validate
+        return _document_json(doc)
+
+    link = {"chi": ["5"], "family": ["phi"], "flow": ["simple-shear"], "layout": ["presentation"]}
+    for args in ({}, link):
+        a, b = built(args, True), built(args, False)
+        if a != b:
+            k = next(k for k, (x, y) in enumerate(zip(a, b)) if x != y)
+            pytest.fail(f"{args}: differs at {k}: {a[k - 200:k + 100]!r} / {b[k - 200:k + 100]!r}")
+    with unvalidated():
+        assert not Property._should_validate
+        Slider(start=0, end=1, value=0.5, step="not checked")  # taken as given
+        assert figure(title="as text").title.text == "as text"  # converted to a Title
+    with pytest.raises(ValueError, match="step"):
+        Slider(start=0, end=1, value=0.5, step="checked")
+    seen = []
+
+    def parts():
+        seen.append(Property._should_validate)
+        yield
+        seen.append(Property._should_validate)
+        raise RuntimeError("a failing part")
+
+    steps = steps_unvalidated(parts())
+    next(steps)
+    assert seen == [False] and Property._should_validate
+    with pytest.raises(RuntimeError):
+        next(steps)
+    assert seen == [False, False] and Property._should_validate
 
 
 def test_bokehs_theme_and_override_lookups_answer_as_bokehs_own():

@@ -214,7 +214,9 @@ def _session_setup():
 
     process_hooks()  # once per process (idempotent): TCP_NODELAY, closed-socket logging
     pin_local_resources()  # stylesheets from this server even when sessions open at once
-    pn.extension("filedropper", notifications=False, design="native")  # FilePond (the table upload), from this server
+    # FilePond (the table upload), from this server; and not Panel's signatures of every
+    # Panel class for IDEs' completion, remade on each call (4.5 of its 5.4 ms a session)
+    pn.extension("filedropper", notifications=False, design="native", apply_signatures=False)
     pn.config.throttled = False
 
 
@@ -224,7 +226,14 @@ _BUILT = weakref.WeakKeyDictionary()  # document -> Explorer
 
 def session_in_steps(session_context):
     """What :func:`session` does, a part at a time (a generator; turns.py runs it while the
-    session is created, the changes of the sessions already open in between)."""
+    session is created, the changes of the sessions already open in between), each part
+    with Bokeh's property validation off (unvalidated.py)."""
+    from .unvalidated import steps_unvalidated
+
+    return steps_unvalidated(_session_parts(session_context))
+
+
+def _session_parts(session_context):
     from .explorer import Explorer
 
     doc = session_context._document

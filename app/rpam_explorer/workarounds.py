@@ -8,7 +8,8 @@ checked on and the tests that fail when it stops working; tests/test_lock.py fai
 the ones to re-check, when the installed Panel or Bokeh is not the locked one. The
 per-process fixes are elsewhere, one module each: TCP_NODELAY on the websocket (nodelay.py),
 quiet closed connections (closed.py), Bokeh's property defaults computed once (defaults.py),
-Panel's synced parameters read once per model made (synced.py),
+Panel's synced parameters read once per model made (synced.py), Bokeh's property checks
+off while a session is built in steps, its conversions kept (unvalidated.py),
 the stylesheets served locally (offline.py), Bokeh's unchanged inline-style rewrites skipped
 in the browser (browser.py), sessions built in turns (turns.py), Panel's /components route
 guarded (serving.py).
@@ -65,6 +66,11 @@ CHECKED_ON = (
             "as its Bokeh model is made (panel.reactive.Syncable._init_params, _synced_params)",
             "rpam_explorer.synced:synced_params_once", "1.9.6", "3.9.2",
             ("tests/test_app.py::test_panels_init_params_read_once_give_panels_values",)),
+    Checked("Bokeh's property checks (bokeh.core.property.bases.Property._should_validate, "
+            "prepare_value's alternatives) off while a session is built in steps",
+            "rpam_explorer.unvalidated:steps_unvalidated", "1.9.6", "3.9.2",
+            ("tests/test_app.py::test_a_session_built_without_bokehs_validation_is_the_same_document",
+             "tests/test_app.py::test_a_session_built_in_steps_is_the_session_built_at_once")),
     Checked("CDN stylesheets while a session's dist_url is unset (Document._template_variables, "
             "panel.io.resources.RESOURCE_MODE)",
             "rpam_explorer.offline:pin_local_resources", "1.9.6", "3.9.2",
