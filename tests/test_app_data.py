@@ -243,8 +243,8 @@ def _count(ex):
 
 
 def test_a_fresh_session_pays_only_for_the_tabs_shell(monkeypatch):
-    """Opening a session costs the data tab its shell only (the tab, its column and the
-    "Building …" line, as every lazy tab); the view and the points' sources and glyphs are
+    """Opening a session costs the data tab its shell only (the tab and its column, empty
+    with Panel's loading spinner, as every lazy tab); the view and the points' sources and glyphs are
     made when the tab is first shown and data first loaded."""
     from tests.test_app import MODEL_BUDGET
 
@@ -256,7 +256,7 @@ def test_a_fresh_session_pays_only_for_the_tabs_shell(monkeypatch):
     assert n <= MODEL_BUDGET, f"{n} Bokeh models in a fresh session (budget {MODEL_BUDGET})"
     monkeypatch.setattr(explorer_module, "LAZY_TABS", tuple(t for t in explorer_module.LAZY_TABS if t[1] != "data"))
     without = len(list(_count(Explorer()).models))
-    assert n - without == 3
+    assert n - without == 2
     monkeypatch.undo()
     # built and loaded: the sources come, named, and the document passes Bokeh's checks
     ex._tabs.active = [t[1] for t in explorer_module.LAZY_TABS].index("data") + 1

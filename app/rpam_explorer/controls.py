@@ -16,6 +16,9 @@ from .flow_controls import FLOW_CONTROLS, FlowControls
 from .messages import Messages, message_pane
 from .state import CONTROLS, CURSOR_STEPS
 from .steps import Steps
+
+#: The message panes above the plots: a link's settings ("url") and what belongs to no control.
+TOP_MESSAGES = ("url", "other")
 from .workarounds import no_debounce, one_message, slider_on_step
 
 #: How the boxes of A and omega show their value (numbro format: 4 decimals).
@@ -90,12 +93,11 @@ class Controls(Steps):
         yield
         # a control's message pane is made the first time it has a message (most sessions
         # never show most of them, and each is a Bokeh model of every session's opening);
-        # the two above the plots are made now
+        # so are the two above the plots ("url", "other"), placed by ``place_top``
         self._col = None  # the sidebar, once laid out
         self._after = {}  # control -> what its message follows in the sidebar
+        self.place_top = None  # (control, pane) -> None: set by the main column, once laid out
         self.messages = Messages(self._make_message)
-        for c in ("url", "other"):
-            self.messages[c] = message_pane(c)
         # the flow selector; its parameter boxes are built when another flow is first chosen
         self.flow = FlowControls(state, w, self.messages, sl)
         # "= 0.04π" under A and omega where the value is such a multiple (pi_multiple)
@@ -124,7 +126,13 @@ class Controls(Steps):
                 pane.param.update(object=text, visible=bool(text))
 
     def _make_message(self, c):
-        """The message pane of control ``c``, made now and placed after its control."""
+        """The message pane of control ``c``, made now and placed after its control (above
+        the plots for ``"url"`` and ``"other"``)."""
+        if c in TOP_MESSAGES:
+            pane = message_pane(c)
+            if self.place_top is not None:
+                self.place_top(c, pane)
+            return pane
         if c not in CONTROLS or c in FLOW_CONTROLS:
             raise KeyError(c)
         pane = message_pane(c)

@@ -14,6 +14,7 @@ import panel as pn
 
 import rpam
 
+from .controls import TOP_MESSAGES
 from .plots import Figures, family_text
 from .steps import Steps
 from .tours_view import TourPanel
@@ -48,7 +49,7 @@ class CurvesView(Steps):
         self._presets = None
         self.tours = TourPanel(apply_settings, self._place_tour) if apply_settings is not None else None
         self.volume = None  # the eps_v plot, built the first time a view has chi > 0
-        self._volume_row = pn.Row(pn.Spacer(height=0), sizing_mode="stretch_width", visible=False)
+        self._volume_row = pn.Row(sizing_mode="stretch_width", visible=False)
         self.notes = pn.pane.Alert("", alert_type="warning", visible=False, margin=(0, 10),
                                    css_classes=["rpam-notes"])
         self.caption = pn.pane.Markdown("", css_classes=["rpam-caption"], margin=(0, 10))
@@ -150,13 +151,20 @@ class CurvesView(Steps):
             self.caption, *([self.tours.area] if self.tours and self.tours.area is not None else []),
         )
         self._presets = presets
-        return pn.Column(
-            self._title, presets, m["url"], m["other"], self.notes,
-            pn.Row(pn.Column(pn.pane.Markdown("**Time cursor**", margin=(0, 10)), w["cursor"]),
-                   pn.Column(w["x_axis"], self.cursor_readout)),
+        tops = [m[c] for c in TOP_MESSAGES if c in m]  # those made before the layout
+        main = pn.Column(
+            self._title, presets, *tops, self.notes,
+            pn.Row(w["cursor"], pn.Column(w["x_axis"], self.cursor_readout)),  # the player has its title
             *self._rows, self._volume_row,
             sizing_mode="stretch_width",
         )
+
+        def place_top(c, pane):  # a message pane above the plots made later: in its place
+            at = main.objects.index(presets) + 1 + sum(1 for k in TOP_MESSAGES[:TOP_MESSAGES.index(c)] if k in m)
+            main.insert(at, pane)
+
+        controls.place_top = place_top
+        return main
 
     def presets_layouts(self):
         """The layouts of the preset bar, each before those inside it (once laid out)."""

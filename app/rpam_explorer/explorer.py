@@ -369,7 +369,7 @@ class Explorer(Steps, pn.viewable.Viewer):
             setattr(self, attr, view)
             col = self._lazy_cols.get(attr)
             if col is not None:
-                col.objects = [view.panel()]
+                col.param.update(objects=[view.panel()], loading=False)
         return view
 
     def calibrate(self):
@@ -454,8 +454,9 @@ class Explorer(Steps, pn.viewable.Viewer):
         tabs = [("Explorer", explorer)]
         for title, attr, _ in LAZY_TABS:
             view = getattr(self, attr)
-            col = pn.Column(view.panel() if view is not None else pn.pane.Markdown(f"Building the {title.lower()} …"),
-                            sizing_mode="stretch_width")
+            # until its view is built, Panel's loading spinner (no Panel object of its own)
+            col = (pn.Column(view.panel(), sizing_mode="stretch_width") if view is not None else
+                   pn.Column(sizing_mode="stretch_width", min_height=200, loading=True))
             self._lazy_cols[attr] = col
             tabs.append((title, col))
         self._tabs = ExplorerTabs(*tabs, dynamic=False, sizing_mode="stretch_width", css_classes=["rpam-tabs"])
