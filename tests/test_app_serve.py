@@ -158,9 +158,18 @@ def test_main_applies_the_nodelay_hook_before_serving(monkeypatch):
     from rpam_explorer import gcpolicy
 
     monkeypatch.setitem(gcpolicy._state, "enabled", gcpolicy._state["enabled"])
+    # and the Bokeh settings it pins (serving.pin_bokeh_settings)
+    from bokeh.settings import settings
+
+    for name in serving.PINNED_SETTINGS:
+        monkeypatch.setattr(getattr(settings, name), "_user_value", getattr(settings, name)._user_value)
     assert serving.main(serving.argv(port=5999)) == 0
     assert seen["nodelay"] and seen["turns"] and seen["argv"][:2] == ["panel", "serve"]
     assert [os.environ.get(n) for n in served_only] == ["false", "false", "server"]
+    # pinned to what they read: the served process's environment (error diagnostics off)
+    assert {n: getattr(settings, n)() for n in serving.PINNED_SETTINGS} == {
+        "simple_ids": True, "serialize_include_defaults": False, "perform_error_diagnostics": False}
+    assert all(getattr(settings, n).get_value_with_provenance()[1].name == "USER_SET" for n in serving.PINNED_SETTINGS)
 
 
 GLIBC_LINUX = sys.platform.startswith("linux") and __import__("platform").libc_ver()[0] == "glibc"

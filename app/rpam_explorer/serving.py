@@ -186,12 +186,14 @@ def process_hooks():
     (closed.py; the loop handler only once a loop runs, i.e. from app.py), Bokeh's
     immutable property defaults and three per-model lookups computed once, and its empty
     container defaults made when first read (defaults.py), Panel's synced parameters read
-    once per model made (synced.py), the sessions built one at a time after the work already
+    once per model made (synced.py), Panel's design modifiers worked out once per
+    component class (modifiers.py), the sessions built one at a time after the work already
     waiting (turns.py), and the /components guard.
     Applied by :func:`main` and again by :func:`session`, so that ``panel serve app/app.py``
     gets them too."""
     from .closed import quiet_closed_connections, tolerate_detached_sessions
     from .defaults import cache_stable_defaults
+    from .modifiers import modifiers_once_per_class
     from .nodelay import apply_nodelay
     from .synced import synced_params_once
     from .turns import build_in_turns
@@ -199,6 +201,7 @@ def process_hooks():
     apply_nodelay()
     cache_stable_defaults()
     synced_params_once()
+    modifiers_once_per_class()
     build_in_turns()
     quiet_closed_connections()
     tolerate_detached_sessions()
@@ -277,6 +280,27 @@ def _application_of(doc):
     return getattr(app_ctx, "application", None)
 
 
+#: Bokeh settings read again each time a model is made (simple_ids), serialised
+#: (serialize_include_defaults) or given a callback (perform_error_diagnostics).
+PINNED_SETTINGS = ("simple_ids", "serialize_include_defaults", "perform_error_diagnostics")
+
+
+def pin_bokeh_settings():
+    """Read :data:`PINNED_SETTINGS` once and set them to what they read (Bokeh's
+    ``settings.<name>.set_value``). Each read goes through Bokeh's order of precedence (user
+    value, config files, environment, defaults), about 7 µs, and a session makes about a
+    thousand of them; in the served process none of those sources changes while it serves,
+    so the value is the same. Returns {name: value}."""
+    from bokeh.settings import settings
+
+    pinned = {}
+    for name in PINNED_SETTINGS:
+        setting = getattr(settings, name)
+        pinned[name] = value = setting()
+        setting.set_value(value)
+    return pinned
+
+
 def main(args=None, *, port=None, address=None, extra=(), prefix="python -m app.serve"):
     """Check the settings, apply :func:`process_hooks` and the garbage-collection policy
     (gcpolicy.py: a choice for the served process, not for tests that serve app.py in their
@@ -301,6 +325,7 @@ def main(args=None, *, port=None, address=None, extra=(), prefix="python -m app.
     # ~400 per session, ~6 % of opening one under cProfile); Panel's callbacks are the same
     # few functions every time, and the test suite runs with the check on
     os.environ.setdefault("BOKEH_PERFORM_ERROR_DIAGNOSTICS", "false")
+    pin_bokeh_settings()
     from panel.command import main as panel_main
 
     sys.argv = cmd
