@@ -24,8 +24,8 @@ pytest.importorskip("panel")
 from rpam_explorer.workarounds import CHECKED_ON  # noqa: E402
 
 #: The modules whose workarounds CHECKED_ON must cover.
-WORKAROUND_MODULES = ("workarounds", "defaults", "synced", "unvalidated", "offline", "closed", "nodelay", "browser",
-                      "turns")
+WORKAROUND_MODULES = ("workarounds", "defaults", "synced", "modifiers", "unvalidated", "offline", "closed",
+                      "nodelay", "browser", "turns")
 
 
 def pins(path=None):

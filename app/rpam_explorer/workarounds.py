@@ -8,7 +8,8 @@ checked on and the tests that fail when it stops working; tests/test_lock.py fai
 the ones to re-check, when the installed Panel or Bokeh is not the locked one. The
 per-process fixes are elsewhere, one module each: TCP_NODELAY on the websocket (nodelay.py),
 quiet closed connections (closed.py), Bokeh's property defaults computed once (defaults.py),
-Panel's synced parameters read once per model made (synced.py), Bokeh's property checks
+Panel's synced parameters read once per model made (synced.py), Panel's design modifiers
+worked out once per component class (modifiers.py), Bokeh's property checks
 off while a session is built in steps, its conversions kept (unvalidated.py),
 the stylesheets served locally (offline.py), Bokeh's unchanged inline-style rewrites skipped
 in the browser (browser.py), sessions built in turns (turns.py), Panel's /components route
@@ -66,6 +67,10 @@ CHECKED_ON = (
             "as its Bokeh model is made (panel.reactive.Syncable._init_params, _synced_params)",
             "rpam_explorer.synced:synced_params_once", "1.9.6", "3.9.2",
             ("tests/test_app.py::test_panels_init_params_read_once_give_panels_values",)),
+    Checked("the design's modifiers of a component worked out, the theme's stylesheet paths "
+            "resolved on the file system, for every component made (panel.theme.base.Design._get_modifiers)",
+            "rpam_explorer.modifiers:modifiers_once_per_class", "1.9.6", "3.9.2",
+            ("tests/test_app.py::test_design_modifiers_once_per_class_are_panels",)),
     Checked("Bokeh's property checks (bokeh.core.property.bases.Property._should_validate, "
             "prepare_value's alternatives) off while a session is built in steps",
             "rpam_explorer.unvalidated:steps_unvalidated", "1.9.6", "3.9.2",
