@@ -635,37 +635,45 @@ def test_cached_bokeh_defaults_serialise_the_same_document():
         defaults.cache_stable_defaults()
 
 
+def _made_without_arguments(base, keep=lambda cls: True):
+    """One object of each subclass of ``base`` (at any depth) that ``keep`` takes and that
+    can be made without arguments (abstract classes and those that need some are left out)."""
+    import warnings
+
+    def subclasses(cls):
+        for sub in cls.__subclasses__():
+            yield sub
+            yield from subclasses(sub)
+
+    objects = []
+    for cls in dict.fromkeys(subclasses(base)):
+        if not keep(cls):
+            continue
+        try:
+            with warnings.catch_warnings():  # deprecated classes say so when made
+                warnings.simplefilter("ignore")
+                objects.append(cls())
+        except Exception:  # abstract, or needs arguments
+            continue
+    return objects
+
+
 def test_panels_init_params_read_once_give_panels_values():
     """synced.py: Panel's Syncable._init_params with the synced parameters read once gives
     Panel's values, the same objects in the same order, for every Panel class that uses it
     and can be made without arguments (more than 60), and for the widgets of a session's
     sidebar; a class with its own method keeps it; uninstalling gives Panel's back."""
-    import warnings
-
     from panel.reactive import Syncable
 
     from rpam_explorer import synced
     from rpam_explorer.workarounds import parts
 
-    def panel_classes(cls=Syncable):
-        for sub in cls.__subclasses__():
-            yield sub
-            yield from panel_classes(sub)
-
     assert synced.synced_params_once() and synced.synced_params_once()
     ours = Syncable._init_params
     panels = ours._rpam_original
     assert ours is not panels
-    objects = []
-    for cls in dict.fromkeys(panel_classes()):
-        if getattr(cls, "_init_params") is not ours:
-            continue  # its own method (e.g. the panes'): not replaced
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                objects.append(cls())
-        except Exception:  # abstract, or needs arguments
-            continue
+    # (a class with its own method, e.g. the panes', keeps it: not compared)
+    objects = _made_without_arguments(Syncable, keep=lambda cls: cls._init_params is ours)
     assert len(objects) > 60
     ex = Explorer()
     objects += [part for w in ex.controls.widgets.values() for part in parts(w)]
@@ -776,8 +784,6 @@ def test_design_modifiers_once_per_class_are_panels(tmp_path):
     than 100) under every design and theme Panel has, served or not; each call hands out a
     new dict and stylesheet list; a theme with a stylesheet of its own gets Panel's method;
     a session's document is the same JSON with it as without."""
-    import warnings
-
     from bokeh.document import Document
     from panel.io.state import set_curdoc
     from panel.theme import THEMES, Bootstrap, Design, Fast, Material, Native
@@ -790,19 +796,7 @@ def test_design_modifiers_once_per_class_are_panels(tmp_path):
     panels = ours._rpam_original
     assert ours is not panels
 
-    def classes(cls=Viewable):
-        for sub in cls.__subclasses__():
-            yield sub
-            yield from classes(sub)
-
-    objects = []
-    for cls in dict.fromkeys(classes()):
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                objects.append(cls())
-        except Exception:  # abstract, or needs arguments
-            continue
+    objects = _made_without_arguments(Viewable)
     assert len(objects) > 100
     compared = 0
     class Served(Document):  # what _get_modifiers asks of a served session's document
