@@ -21,6 +21,13 @@ and p95 / alone p50, errors (failed opens, changes with no reply, error lines in
 log), and the server's RSS. Targets (issue 13): <= 0.2 s per session; 40 at once all open
 within 10 s, 0 errors; p95 of the changes meanwhile <= 4x the alone p50. Traffic goes to
 127.0.0.1 only; every wait is bounded.
+
+The same run's baseline, before and after (``--no-baseline`` skips it): a bare Bokeh page
+(a slider and a figure, as in issue 13's report) served by ``bokeh serve``, ``BARE_SESSIONS``
+sessions opened one after another by the same client; its server CPU time per session, and
+the explorer's per session as a multiple of it. This machine's speed moves by up to 1.7x
+within minutes (a fixed pure-Python loop took 360 to 700 ms the same morning), and the
+bare page's cost moves with it: the multiple is what compares runs.
 """
 
 from __future__ import annotations
@@ -30,6 +37,7 @@ import asyncio
 import importlib.util
 import random
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -118,6 +126,59 @@ def pct(xs, q):
     return load.pct(xs, q) if xs else float("nan")
 
 
+#: The bare Bokeh page of the baseline: a slider and a figure with one line. (The slider's
+#: range and the source's name are those the protocol client looks for in the explorer.)
+BARE_APP = """
+from bokeh.io import curdoc
+from bokeh.layouts import column
+from bokeh.models import ColumnDataSource, Slider
+from bokeh.plotting import figure
+
+source = ColumnDataSource({"x": [0.0, 1.0, 2.0], "y": [0.0, 1.0, 0.0]}, name="theta-double-shearing")
+fig = figure(height=300)
+fig.line("x", "y", source=source)
+curdoc().add_root(column(Slider(start=0.5, end=90, value=35, step=0.5, title="phi"), fig))
+"""
+BARE_SESSIONS = 20
+
+
+async def _bare_opens(url, n):
+    sessions = []
+    for _ in range(n):
+        s = TimedSession(url, timeout=TIMEOUT)
+        await s.open_timed()
+        sessions.append(s)
+    return sessions
+
+
+def bare_baseline(tmp):
+    """(server CPU s per session, Bokeh models) of the bare page, BARE_SESSIONS opened one
+    after another (after two to warm it), closed after."""
+    script = Path(tmp) / "bare.py"
+    script.write_text(BARE_APP)
+    port = load.latency.free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "bokeh", "serve", str(script), "--port", str(port),
+                                  "--address", "127.0.0.1", "--allow-websocket-origin", f"127.0.0.1:{port}"],
+                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    url = f"http://127.0.0.1:{port}/bare/"
+    try:
+        load.latency.wait_http(url, proc)
+
+        async def measure():
+            AsyncHTTPClient.configure(None, max_clients=1000)
+            warm = await _bare_opens(url, 2)
+            c0 = load.cpu_s(proc.pid)
+            sessions = await _bare_opens(url, BARE_SESSIONS)
+            per = (load.cpu_s(proc.pid) - c0) / BARE_SESSIONS
+            await close_all(warm + sessions)
+            return per, sessions[0].n_models
+
+        return asyncio.run(measure())
+    finally:
+        proc.terminate()
+        proc.wait(15)
+
+
 async def run(args, url, pid, log_path):
     AsyncHTTPClient.configure(None, max_clients=1000)
     errors: list[str] = []
@@ -131,6 +192,7 @@ async def run(args, url, pid, log_path):
     print(f"one session alone: {warm[0].n_models} models, {warm[0].doc_bytes / 1e6:.3f} MB of document JSON; "
           f"φ change p50 {a50:.1f} ms, p95 {pct(alone, 0.95):.1f} ms")
     await close_all(warm)
+    per_session = []  # (N, server s/session)
     bg, _ = await open_many(url, args.background, errors)
     print(f"{'N':>4s} {'srv s/sess':>10s} {'last open s':>11s} {'with changes':>12s} "
           f"{'chg p50':>8s} {'chg p95':>8s} {'p95/alone':>9s} {'errors':>6s} {'RSS MB':>7s}")
@@ -159,12 +221,14 @@ async def run(args, url, pid, log_path):
         n_err = len(errs) + timed_out + len(log_errs)
         p50, p95 = (statistics.median(lat), pct(lat, 0.95)) if lat else (float("nan"),) * 2
         rss = load.rss_mb(pid) if pid else float("nan")
+        per_session.append((n, per))
         print(f"{n:4d} {per:10.3f} {last:11.2f} {last2:12.2f} {p50:8.1f} {p95:8.1f} {p95 / a50:9.2f} "
               f"{n_err:6d} {rss:7.0f}", flush=True)
         for e in (errs + log_errs)[:5]:
             print(f"     error: {e[:400]}")
         await asyncio.sleep(SETTLE_S)
     await close_all(bg)
+    return per_session
 
 
 def main(argv=None):
@@ -174,6 +238,8 @@ def main(argv=None):
     ap.add_argument("--background", type=int, default=3,
                     help="open sessions changing φ while the N open (default 3)")
     ap.add_argument("--url", help="measure this server instead of starting one (no CPU or RSS figures)")
+    ap.add_argument("--no-baseline", action="store_true",
+                    help="skip the bare Bokeh page measured before and after (the same run's baseline)")
     ap.add_argument("--sources", type=int, default=1,
                     help="clients leave from 127.0.0.1 ... 127.0.0.K in turn (default 1), for a proxy "
                          "that hashes the client address")
@@ -185,14 +251,24 @@ def main(argv=None):
             print(f"explorer at {args.url}")
             asyncio.run(run(args, args.url.rstrip("/") + "/", None, None))
             return 0
+        base = [] if args.no_baseline else [bare_baseline(tmp)]
+        if base:
+            print(f"baseline: a bare Bokeh page ({base[0][1]} models, bokeh serve), {base[0][0]:.4f} s "
+                  f"of server time per session ({BARE_SESSIONS} one after another)")
         log_path = Path(tmp) / "server.log"
         proc, url = load.start_explorer(args.num_procs, log_path)
         try:
             print(f"explorer: python -m app.serve, --num-procs {args.num_procs}; idle RSS "
                   f"{load.rss_mb(proc.pid):.0f} MB")
-            asyncio.run(run(args, url, proc.pid, log_path))
+            per_session = asyncio.run(run(args, url, proc.pid, log_path))
         finally:
             load.stop_explorer(proc)
+        if base:
+            base.append(bare_baseline(tmp))
+            b = (base[0][0] + base[1][0]) / 2
+            print(f"baseline after: {base[1][0]:.4f} s per session; the explorer's server time per session "
+                  f"in bare pages (their mean, {b:.4f} s): "
+                  + ", ".join(f"N = {n}: {per / b:.1f}" for n, per in per_session))
     print("targets: <= 0.2 s of server time per session; N = 40 all open within 10 s with 0 errors; "
           "changes meanwhile p95 <= 4x the alone p50")
     return 0

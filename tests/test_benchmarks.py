@@ -65,3 +65,24 @@ def test_fuzz_hunt_replays_a_seed_and_reports_a_failure(fuzz, monkeypatch):
     assert "Falsifying example" in failures[0][1]
     assert fuzz.fmt_counts({"solve returned": 3, "solve refused": 1}) == (
         "solve 3 returned / 1 refused, batch 0 returned / 0 refused, cli 0 returned / 0 refused")
+
+
+def test_opening_baseline_is_a_bare_bokeh_page_the_protocol_client_reads():
+    """benchmarks/opening.py's same-run baseline: the bare page is a slider and a figure
+    (37 Bokeh models made by the script, 39 in the served document, as the 39 of issue 13's
+    report), in which the protocol client finds the slider and the source it looks for."""
+    pytest.importorskip("bokeh")
+    from bokeh.document import Document
+    from bokeh.io.doc import curdoc, set_curdoc
+
+    opening = _bench("opening")
+    doc, before = Document(), curdoc()
+    set_curdoc(doc)
+    try:
+        exec(compile(opening.BARE_APP, "bare.py", "exec"), {})
+    finally:
+        set_curdoc(before)
+    assert len(doc.models) == 37
+    pulled = doc.to_json(deferred=False)
+    slider, source = opening.wsclient.find_models(pulled)
+    assert doc.get_model_by_id(slider).title == "phi" and doc.get_model_by_id(source).name == "theta-double-shearing"
