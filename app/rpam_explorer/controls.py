@@ -16,10 +16,10 @@ from .flow_controls import FLOW_CONTROLS, FlowControls
 from .messages import Messages, message_pane
 from .state import CONTROLS, CURSOR_STEPS
 from .steps import Steps
+from .workarounds import no_debounce, one_message, slider_on_step
 
 #: The message panes above the plots: a link's settings ("url") and what belongs to no control.
 TOP_MESSAGES = ("url", "other")
-from .workarounds import no_debounce, one_message, slider_on_step
 
 #: How the boxes of A and omega show their value (numbro format: 4 decimals).
 SHOWN_FORMAT = "0.0000"

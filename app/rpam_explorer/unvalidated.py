@@ -3,7 +3,7 @@
 but only for the steps of a build, and with Bokeh's conversions kept.
 
 Every value set on a Bokeh model is checked against its property's type first (a few
-thousand checks per session: Either, List, Enum, ... about 9 000 calls). What a session's
+thousand values per session, about 10 000 checks: Either, List, Enum, ...). What a session's
 build sets is the explorer's own code and Panel's, the same values for every session (the
 settings of a link are checked by query.read, the parameters' bounds and rpam before any
 widget sees them). With the checks off, building and serialising a session in-process took
