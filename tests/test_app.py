@@ -799,6 +799,7 @@ def test_design_modifiers_once_per_class_are_panels(tmp_path):
     objects = _made_without_arguments(Viewable)
     assert len(objects) > 100
     compared = 0
+
     class Served(Document):  # what _get_modifiers asks of a served session's document
         session_context = object()
 
@@ -851,6 +852,9 @@ def test_a_session_built_without_bokehs_validation_is_the_same_document():
             ex = Explorer(args)
             doc.add_root(ex.__panel__().get_root(doc))
         assert Property._should_validate
+        if args:  # the link's settings taken
+            assert (ex.state.chi, ex.state.family, ex.state.flow, ex.state.layout) == (
+                5.0, "phi", "simple-shear", "presentation")
         return _document_json(doc)
 
     link = {"chi": ["5"], "family": ["phi"], "flow": ["simple-shear"], "layout": ["presentation"]}
