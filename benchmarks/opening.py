@@ -158,8 +158,8 @@ def bare_baseline(tmp):
     script.write_text(BARE_APP)
     port = load.latency.free_port()
     proc = subprocess.Popen([sys.executable, "-m", "bokeh", "serve", str(script), "--port", str(port),
-                                  "--address", "127.0.0.1", "--allow-websocket-origin", f"127.0.0.1:{port}"],
-                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                             "--address", "127.0.0.1", "--allow-websocket-origin", f"127.0.0.1:{port}"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     url = f"http://127.0.0.1:{port}/bare/"
     try:
         load.latency.wait_http(url, proc)

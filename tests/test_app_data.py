@@ -244,8 +244,8 @@ def _count(ex):
 
 def test_a_fresh_session_pays_only_for_the_tabs_shell(monkeypatch):
     """Opening a session costs the data tab its shell only (the tab and its column, empty
-    with Panel's loading spinner, as every lazy tab); the view and the points' sources and glyphs are
-    made when the tab is first shown and data first loaded."""
+    with Panel's loading spinner, as every lazy tab); the view and the points' sources and
+    glyphs are made when the tab is first shown and data first loaded."""
     from tests.test_app import MODEL_BUDGET
 
     ex = Explorer()

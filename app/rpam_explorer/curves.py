@@ -159,9 +159,9 @@ class CurvesView(Steps):
             sizing_mode="stretch_width",
         )
 
-        def place_top(c, pane):  # a message pane above the plots made later: in its place
-            at = main.objects.index(presets) + 1 + sum(1 for k in TOP_MESSAGES[:TOP_MESSAGES.index(c)] if k in m)
-            main.insert(at, pane)
+        def place_top(c, pane):  # one made later: after the preset bar, "other" after "url"
+            anchor = m["url"] if c == "other" and "url" in m else presets
+            main.insert(main.objects.index(anchor) + 1, pane)
 
         controls.place_top = place_top
         return main
