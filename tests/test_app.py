@@ -178,6 +178,66 @@ def test_presets_set_what_they_claim(ex, name):
     assert f"see REPRODUCTION.md §{p['section']}" in ex.curves.caption.object.replace("`", "")
 
 
+def test_a_preset_is_one_button_of_a_group_pressed_while_its_settings_hold(ex):
+    """The presets are one group of buttons: a click (the browser's ``active``) applies its
+    preset and leaves its button pressed; a setting changed afterwards, or a tour step,
+    releases it, without applying anything; pressing it again applies it again."""
+    group = ex.curves.presets
+    assert group.value is None and list(group.options.values()) == list(PRESET_NAMES)
+    group._process_events({"active": PRESET_NAMES.index("fig4b")})
+    p = rpam.get_preset("fig4b")
+    assert group.value == "fig4b" and ex.state.family == "h"
+    assert [r.params["h"] for r in ex.view.curves["revised-double-shearing"]] == list(p["values"])
+    assert p["caption"] in ex.curves.caption.object
+    ex.state.phi = 30.0  # a setting of the user's: no longer the preset's
+    assert group.value is None and ex.view.params["phi"] == 30.0 and ex.state.family == "h"
+    group._process_events({"active": PRESET_NAMES.index("fig4b")})
+    assert group.value == "fig4b" and ex.view.params["phi"] == p["phi"]
+    ex.state.x_axis = "theta_D"  # a view setting: still the preset's
+    assert group.value == "fig4b"
+    ex.apply_settings({"phi": 25.0})  # a tour step
+    assert group.value is None and ex.view.params["phi"] == 25.0
+    ex.apply_preset("fig1")  # from Python (a test, a notebook): pressed as well
+    assert group.value == "fig1"
+
+
+def test_the_more_settings_are_built_when_first_opened_or_needed():
+    """Duration, integration, curve family and readout window: not built when a session
+    opens (their settings are the state's all the same), built under the toggle when it is
+    first opened, hidden and shown again by it; a message for one of them (a link's bad
+    value) builds and opens them, the message beside its control."""
+    from rpam_explorer.controls import MORE_WIDGETS
+
+    ex = Explorer({"t_end": ["30"], "family": ["phi"], "values": ["30, 40"]})
+    sidebar = ex.__panel__()[0][0]
+    assert not set(MORE_WIDGETS) & set(ex.controls.widgets) and ex.controls.more_area is None
+    assert ex.view.params["t_end"] == 30.0 and list(ex.view.values) == [30.0, 40.0]
+    assert sidebar.objects.index(ex.controls.more) + 1 < len(sidebar.objects)
+    ex.controls.more.value = True
+    area = ex.controls.more_area
+    assert area.visible and sidebar.objects[sidebar.objects.index(ex.controls.more) + 1] is area
+    w = ex.controls.widgets
+    assert w["t_end"].value == 30.0 and w["family"].value == "phi" and w["values"].value == "30, 40"
+    w["t_end"].value = 25.0
+    assert ex.view.params["t_end"] == 25.0
+    ex.controls.more.value = False
+    assert not area.visible and ex.controls.more_area is area
+    ex.controls.more.value = True
+    assert area.visible and ex.controls.more_area is area and w["t_end"] is ex.controls.widgets["t_end"]
+    bad = Explorer({"t_end": ["-5"], "method": ["euler"], "dt": ["0"]})
+    sidebar = bad.__panel__()[0][0]
+    area = bad.controls.more_area
+    assert area is not None and area.visible and bad.controls.more.value
+    for c, anchor in (("t_end", "t_end"), ("dt", "dt")):
+        msg = bad.controls.messages[c]
+        assert msg.visible and "From the link" in msg.object, c
+        assert area.objects[area.objects.index(bad.controls.widgets[anchor]) + 1] is msg, c
+    assert bad.view.params["t_end"] == 20.0
+    bad.controls.more.value = False  # closed by the user, then a message for one of its boxes
+    bad.state.t_end = -1.0
+    assert area.visible and bad.controls.more.value and bad.controls.messages["t_end"].visible
+
+
 def test_readout_is_window_mean_i(ex):
     ex.state.param.update(window_lo=120.0, window_hi=300.0)
     r = rpam.solve("revised-double-shearing", phi=35.0, h=2.0)
@@ -275,6 +335,7 @@ def test_slider_changes_skip_panels_busy_counter(ex):
             ex.controls.widgets[name].slider._process_events({"value": 31.0 if name == "phi" else 1.5})
         assert ex.state.phi == 31.0 and ex.state.h == 1.5 and ex.state.theta0 == 1.5
         assert flips == []
+        ex.controls.open_more()
         ex.controls.widgets["family"]._process_events({"value": "phi"})  # any other widget is counted as before
         assert flips == [True, False]
     finally:
@@ -499,7 +560,10 @@ def test_every_control_handles_its_browser_changes_and_clicks_held_when_free(ex)
     from rpam_explorer.workarounds import parts as _parts
 
     cal = ex.build("calibration")
-    controls = [*ex.controls.widgets.values(), *ex.curves.preset_buttons, *cal.widgets.values(), cal.button, cal.use_h]
+    ex.controls.open_more()
+    controls = [*ex.controls.widgets.values(), ex.controls.more, ex.curves.presets, *cal.widgets.values(),
+                cal.button, cal.use_h]
+    assert {"t_end", "family", "window_hi"} <= set(ex.controls.widgets)
     for w in controls:
         for part in _parts(w):
             for name in ("_change_event", "_process_bokeh_event"):
@@ -514,10 +578,12 @@ def test_every_control_handles_its_browser_changes_and_clicks_held_when_free(ex)
 #: one ticker, formatter, label policy and scale for the six axes, 310 with the material
 #: sliders each a box over a slider (controls.BoxSlider) and the preset bar a Row, 300
 #: with the lazy tabs' columns empty until built and the two messages above the plots
-#: made when first needed (a served session's document has one more, its template's): each
-#: model costs the server about a millisecond to make and serialise (docs/deployment.md),
-#: so a change that adds many should say why and raise this.
-MODEL_BUDGET = 305
+#: made when first needed (a served session's document has one more, its template's), 283
+#: with the preset buttons one group and the duration, integration, family and window
+#: boxes built when the sidebar's "more" toggle is first opened: each model costs the
+#: server about a millisecond to make and serialise (docs/deployment.md), so a change that
+#: adds many should say why and raise this.
+MODEL_BUDGET = 288
 
 
 def _opened():

@@ -26,6 +26,20 @@ SHOWN_FORMAT = "0.0000"
 #: Sliders: the material parameters; number boxes: the rest.
 SLIDERS = ("phi", "h", "theta0")
 NUMBERS = ("chi", "A", "omega", "t_end", "rotation", "dt", "window_lo", "window_hi")
+#: The widgets under the "more" toggle of the sidebar, built when it is first opened (or a
+#: message is shown for one of their controls, :data:`MORE_CONTROLS`): most sessions of a
+#: class never change them, and each widget made at opening is a part of every session's
+#: opening (docs/deployment.md). Their settings are the state's all the same: a link, a
+#: preset or a tour sets them whether or not they are built.
+MORE_WIDGETS = ("duration", "t_end", "rotation", "method", "dt", "family", "values", "window_lo", "window_hi")
+MORE_CONTROLS = ("t_end", "rotation", "method", "dt", "family", "values", "window")
+MORE_LABEL = "More: duration, integration, curve family, readout window"
+
+
+def heading(text):
+    """A heading of the sidebar (static HTML: Panel's Markdown pane renders its text for
+    each session, about half a millisecond each)."""
+    return pn.pane.HTML(f"<h3>{text}</h3>", margin=(5, 10, 0, 10))
 
 
 def pi_multiple(value, places=4):
@@ -60,6 +74,7 @@ class Controls(Steps):
 
     def _made(self, state, csv_download):
         W = pn.widgets
+        self._state = state
         p = state.param
         self.widgets = w = {}
         sl = dict(width=300)
@@ -70,15 +85,9 @@ class Controls(Steps):
             slider_on_step(w[name])
             yield
         for name in NUMBERS:
-            # A and omega as a person writes them (the exact value stays in the link and CSV)
-            fmt = dict(format=SHOWN_FORMAT) if name in ("A", "omega") else {}
-            w[name] = W.FloatInput.from_param(p[name], css_classes=[f"rpam-{name}"], **fmt, **sl)
-            no_debounce(w[name])
+            if name not in MORE_WIDGETS:
+                self._number(name)
         yield
-        w["duration"] = W.RadioButtonGroup.from_param(p.duration, **sl)
-        w["method"] = W.RadioButtonGroup.from_param(p.method, **sl)
-        w["family"] = W.Select.from_param(p.family, css_classes=["rpam-family"], **sl)
-        w["values"] = W.TextInput.from_param(p.family_values, css_classes=["rpam-values"], **sl)
         w["x_axis"] = W.RadioButtonGroup.from_param(p.x_axis, **sl)
         w["layout"] = W.RadioButtonGroup.from_param(p.layout, width=260, css_classes=["rpam-layout"])
         w["cursor"] = W.Player.from_param(p.cursor, start=0, end=CURSOR_STEPS,
@@ -96,6 +105,7 @@ class Controls(Steps):
         # so are the two above the plots ("url", "other"), placed by ``place_top``
         self._col = None  # the sidebar, once laid out
         self._after = {}  # control -> what its message follows in the sidebar
+        self._where = {}  # control -> the column that holds it, when not the sidebar itself
         self.place_top = None  # (control, pane) -> None: set by the main column, once laid out
         self.messages = Messages(self._make_message)
         # the flow selector; its parameter boxes are built when another flow is first chosen
@@ -105,8 +115,77 @@ class Controls(Steps):
                         for name in ("A", "omega")}
         self.show_pi(state)
         state.param.watch(lambda e: self.show_pi(state), ["flow"])  # the π multiples are the field's
-        for widget in w.values():
+        # duration, integration, curve family and readout window: built when first opened
+        self.more = pn.widgets.Toggle(label=MORE_LABEL, value=False, width=300, margin=(10, 10, 5, 10),
+                                      css_classes=["rpam-more"])
+        self.more_area = None  # their Column, once built
+        self.more.param.watch(self._on_more, "value")
+        for widget in [*w.values(), self.more]:
             one_message(widget)
+
+    def _number(self, name):
+        # A and omega as a person writes them (the exact value stays in the link and CSV)
+        fmt = dict(format=SHOWN_FORMAT) if name in ("A", "omega") else {}
+        w = self.widgets[name] = pn.widgets.FloatInput.from_param(
+            self._state.param[name], css_classes=[f"rpam-{name}"], **fmt, width=300)
+        no_debounce(w)
+        return w
+
+    # --- the settings built when first opened ----------------------------------------------
+    def _on_more(self, event):
+        if event.new:
+            self.build_more()
+        if self.more_area is not None and self.more_area.visible != event.new:
+            self.more_area.visible = event.new
+
+    def open_more(self):
+        """Build (once) and show the duration, integration, family and window settings."""
+        self.build_more()
+        self.more.value = True
+
+    def build_more(self):
+        """The widgets of :data:`MORE_WIDGETS` and their headings (once), placed after the
+        toggle in the sidebar when it is laid out (else by :meth:`sidebar`)."""
+        if self.more_area is not None:
+            return self.more_area
+        W, p, w, sl = pn.widgets, self._state.param, self.widgets, dict(width=300)
+        w["duration"] = W.RadioButtonGroup.from_param(p.duration, css_classes=["rpam-duration"], **sl)
+        self._number("t_end")
+        self._number("rotation")
+        w["method"] = W.RadioButtonGroup.from_param(p.method, css_classes=["rpam-method"], **sl)
+        self._number("dt")
+        w["family"] = W.Select.from_param(p.family, css_classes=["rpam-family"], **sl)
+        w["values"] = W.TextInput.from_param(p.family_values, css_classes=["rpam-values"], **sl)
+        self._number("window_lo")
+        self._number("window_hi")
+        for name in MORE_WIDGETS:
+            one_message(w[name])
+        items = [
+            (heading("Duration and integration"), None),
+            (w["duration"], None), (w["t_end"], "t_end"), (w["rotation"], "rotation"),
+            (w["method"], "method"), (w["dt"], "dt"),
+            (heading("Curve family"), None), (w["family"], "family"), (w["values"], "values"),
+            (heading("Readout window"), None), (w["window_lo"], None), (w["window_hi"], "window"),
+        ]
+        self.more_area = area = pn.Column(*self._with_messages(items), margin=0,
+                                          visible=bool(self.more.value))
+        for c in MORE_CONTROLS:
+            self._where[c] = area
+        if self._col is not None:
+            self._col.insert(self._col.objects.index(self.more) + 1, area)
+        return area
+
+    def _with_messages(self, items):
+        """The objects of ``items`` ((object, control whose message follows it or None)),
+        with each message already made after its control; the controls' anchors noted."""
+        objects = []
+        for obj, c in items:
+            objects.append(obj)
+            if c is not None:
+                self._after[c] = obj
+                if c in self.messages:  # a message made before the page was laid out
+                    objects.append(self.messages[c])
+        return objects
 
     def show(self, messages):
         """Show ``messages`` ({control: text}) and hide every other message pane; a pane
@@ -119,6 +198,8 @@ class Controls(Steps):
             messages[to] = (messages[to] + " " if to in messages else "") + text
         for c, text in messages.items():
             if text:
+                if c in MORE_CONTROLS and not self.more.value:
+                    self.open_more()  # built (once) and shown: the message beside its control
                 self.messages[c]  # made (and placed) now if it was not yet
         for c, pane in list(self.messages.items()):
             text = self.flow.shown(messages.get(c, ""))
@@ -135,10 +216,13 @@ class Controls(Steps):
             return pane
         if c not in CONTROLS or c in FLOW_CONTROLS:
             raise KeyError(c)
+        if c in MORE_CONTROLS:
+            self.build_more()
         pane = message_pane(c)
-        if self._col is not None:
+        col = self._where.get(c, self._col)
+        if col is not None and c in self._after:
             anchor = self._after[c]
-            self._col.insert(self._col.objects.index(anchor) + 1, pane)
+            col.insert(col.objects.index(anchor) + 1, pane)
         return pane
 
     def show_pi(self, state):
@@ -153,27 +237,20 @@ class Controls(Steps):
         w, pi = self.widgets, self.pi_text
         # (object, control whose message follows it or None)
         items = [
-            (pn.pane.Markdown("### Models"), None), (w["models"], "models"),
-            (pn.pane.Markdown("### Material"), None),
+            (heading("Models"), None), (w["models"], "models"),
+            (heading("Material"), None),
             (w["phi"], "phi"), (w["h"], "h"), (w["theta0"], "theta0"), (w["chi"], "chi"),
-            (pn.pane.Markdown("### Flow: the loading path"), None), (w["flow"], "flow"),
+            (heading("Flow: the loading path"), None), (w["flow"], "flow"),
             (w["A"], None), (pi["A"], "A"), (w["omega"], None), (pi["omega"], "omega"),
-            (pn.pane.Markdown("### Duration and integration"), None),
-            (w["duration"], None), (w["t_end"], "t_end"), (w["rotation"], "rotation"),
-            (w["method"], "method"), (w["dt"], "dt"),
-            (pn.pane.Markdown("### Curve family"), None), (w["family"], "family"), (w["values"], "values"),
-            (pn.pane.Markdown("### Readout window"), None), (w["window_lo"], None), (w["window_hi"], "window"),
-            (pn.pane.Markdown("### Download"), None), (w["csv_model"], None), (self.download, None),
+            (self.more, None),
+            (heading("Download"), None), (w["csv_model"], None), (self.download, None),
         ]
-        objects = []
-        for obj, c in items:
-            objects.append(obj)
-            if c is not None:
-                self._after[c] = obj
-                if c in self.messages:  # a message made before the page was laid out
-                    objects.append(self.messages[c])
-            if obj is pi["omega"] and self.flow.area is not None:
-                objects.append(self.flow.area)
+        objects = self._with_messages(items)
+        if self.flow.area is not None:
+            objects.insert(objects.index(self.messages["omega"] if "omega" in self.messages else pi["omega"]) + 1,
+                           self.flow.area)
+        if self.more_area is not None:
+            objects.insert(objects.index(self.more) + 1, self.more_area)
         col = pn.Column(*objects, width=340, scroll=False)
         self._col = col
         if self.flow.area is None:  # the flow's boxes go after omega's message when built
@@ -184,4 +261,3 @@ class Controls(Steps):
                 col.insert(at, area)
             self.flow.place = place
         return col
-

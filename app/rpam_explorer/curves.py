@@ -23,6 +23,14 @@ from .workarounds import one_message
 
 #: Presets offered (the paper's figure set-ups of rpam.PRESETS), in the paper's order.
 PRESET_NAMES = ("fig1", "fig2a", "fig2b", "fig3", "fig4a", "fig4b", "fig5")
+#: Width of each preset's button [px].
+PRESET_WIDTH = 58
+
+
+class PresetButtons(pn.widgets.RadioButtonGroup):
+    """Panel's group of buttons with none pressed until one is (Panel's presses the first)."""
+
+    _allows_none = True
 
 
 def _fmt(v):
@@ -59,13 +67,30 @@ class CurvesView(Steps):
         self.cursor_readout = pn.pane.HTML("", css_classes=["rpam-cursor"], margin=(0, 10))
         self.status = pn.pane.HTML("", css_classes=["rpam-status"], margin=(0, 10))
         self._present = False
-        self.preset_buttons = []
-        for name in PRESET_NAMES:
-            p = rpam.PRESETS[name]
-            b = pn.widgets.Button(label=p["title"], width=58, margin=(2, 2), css_classes=[f"preset-{name}"])
-            b.on_click(lambda e, n=name: apply_preset(n))
-            one_message(b)
-            self.preset_buttons.append(b)
+        # the presets: one group of buttons (one Bokeh model, not seven), the one pressed
+        # showing the preset the settings are, until a setting is changed (:meth:`show_preset`)
+        self._apply_preset = apply_preset
+        self._showing = False
+        self.presets = PresetButtons(
+            options={rpam.PRESETS[n]["title"]: n for n in PRESET_NAMES}, value=None,
+            width=PRESET_WIDTH * len(PRESET_NAMES), margin=(2, 2), css_classes=["rpam-presets"])
+        self.presets.param.watch(self._on_preset, "value")
+        one_message(self.presets)
+
+    def _on_preset(self, event):
+        if self._showing or event.new is None:
+            return
+        if not self._apply_preset(event.new):
+            self.show_preset(None)
+
+    def show_preset(self, name):
+        """Press the button of preset ``name`` (None: none), without applying it."""
+        if self.presets.value != name:
+            self._showing = True
+            try:
+                self.presets.value = name
+            finally:
+                self._showing = False
 
     def _place_tour(self, area):
         if self._presets is not None:  # else panel() places it when the page is laid out
@@ -131,8 +156,8 @@ class CurvesView(Steps):
         w, m = controls.widgets, controls.messages
         f = self.figures
         self._sidebar = sidebar
-        self._title = pn.pane.Markdown("## RPAM explorer — Jiang & Harris, double-shearing type models",
-                                       margin=(0, 10))
+        self._title = pn.pane.HTML("<h2>RPAM explorer — Jiang &amp; Harris, double-shearing type models</h2>",
+                                   margin=(0, 10))
         self._panes = {name: pn.pane.Bokeh(fig, sizing_mode="stretch_width")
                        for name, fig in (("strain", f.strain), ("theta", f.theta), ("dev", f.dev))}
         self._text = pn.Column(self.readout, self.status, width=420)
@@ -144,8 +169,8 @@ class CurvesView(Steps):
         presets = pn.Column(
             # a Row that wraps (Panel's FlexBox is a ReactiveHTML: a template compiled and
             # its stylesheets for every session, 4 % of a session's build in-process)
-            pn.Row(pn.pane.Markdown("**Presets — the paper's figures:**", margin=(0, 10)),
-                   pn.Row(*self.preset_buttons), *([self.tours.button] if self.tours else []),
+            pn.Row(pn.pane.HTML("<b>Presets — the paper's figures:</b>", margin=(0, 10)),
+                   self.presets, *([self.tours.button] if self.tours else []),
                    w["layout"], self.show_controls,
                    styles={"flex-wrap": "wrap", "align-items": "center"}, sizing_mode="stretch_width"),
             self.caption, *([self.tours.area] if self.tours and self.tours.area is not None else []),
@@ -168,8 +193,7 @@ class CurvesView(Steps):
 
     def presets_layouts(self):
         """The layouts of the preset bar, each before those inside it (once laid out)."""
-        bar = self._presets[0]
-        return [self._presets, bar, *(o for o in bar.objects if isinstance(o, pn.Row))]
+        return [self._presets, self._presets[0]]
 
     def arrange(self, layout):
         """``"full"``: the strain circle and θ_T–θ_D above, i and the readouts below.

@@ -251,6 +251,7 @@ class Explorer(Steps, pn.viewable.Viewer):
             return
         self._busy = True
         try:
+            self.curves.show_preset(None)  # the settings are no longer the preset's
             for e in events:
                 if e.name == "family" and e.new != "none" and e.new != e.old:
                     # a sensible default list for the newly varied parameter
@@ -337,12 +338,18 @@ class Explorer(Steps, pn.viewable.Viewer):
             update["family_values"] = ", ".join(f"{v:g}" for v in p["values"])
         else:
             update["family"] = "none"
-        ok = self.apply_settings(update)
+        ok = self._apply(update)
         self.curves.caption.object = preset_caption(p)
+        self.curves.show_preset(name if ok else None)  # its button pressed while it holds
         return ok
 
     def apply_settings(self, settings):
-        """Set the session's settings ``settings`` (a preset's, a guided tour step's) with one solve."""
+        """Set the session's settings ``settings`` (a guided tour step's, the data view's)
+        with one solve."""
+        self.curves.show_preset(None)
+        return self._apply(settings)
+
+    def _apply(self, settings):
         view_only = {k: v for k, v in settings.items() if k in VIEW_SETTINGS}
         inputs = {k: v for k, v in settings.items() if k not in VIEW_SETTINGS}
         self._busy = True

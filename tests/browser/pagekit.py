@@ -87,6 +87,15 @@ def url_params(page):
     return {k: v[-1] for k, v in parse_qs(urlparse(page.url).query).items()}
 
 
+def open_more(page):
+    """Show the sidebar's "more" settings (duration, integration, family, window: built when
+    first opened), unless they are shown already (a link's message for one opens them)."""
+    toggle = page.locator(".rpam-more button").first
+    if "bk-active" not in (toggle.get_attribute("class") or ""):
+        toggle.click()
+    page.locator(".rpam-t_end input").first.wait_for(state="visible", timeout=15000)
+
+
 def widget_value(page, cls):
     return float(page.locator(f".{cls} input").first.input_value())
 

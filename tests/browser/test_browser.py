@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import rpam
-from pagekit import data, open_page, set_number, texts, url_params, wait_changed, widget_value, ys
+from pagekit import data, open_more, open_page, set_number, texts, url_params, wait_changed, widget_value, ys
 
 pytestmark = pytest.mark.browser
 
@@ -56,6 +56,7 @@ def test_csv_download_is_rpam_solve_for_the_parameters_on_screen(page, server, a
     set_number(page, "rpam-theta0", 30)
     wait_changed(page, "theta-double-shearing", before)
     page.wait_for_function("() => location.search.includes('theta0=30.0')")
+    open_more(page)  # t_end's box: built when first opened
     on_screen = {c: widget_value(page, f"rpam-{c}") for c in ("phi", "theta0", "A", "omega", "t_end")}
     link = {k: float(v) for k, v in url_params(page).items() if k in on_screen}
     for k, v in on_screen.items():  # the boxes show the link's values (to their display digits:
@@ -118,6 +119,10 @@ def test_hostile_url_gives_a_message_and_the_page_works(page, server, query):
     assert msgs.count() >= 1
     text = " ".join(texts(msgs))
     assert "link" in text
+    # a message for one of the "more" boxes (t_end, dt) opens them, beside their box
+    opened = "bk-active" in (page.locator(".rpam-more button").first.get_attribute("class") or "")
+    assert opened == any(k in query for k in ("t_end", "dt"))
+    open_more(page)
     for cls in ("rpam-phi", "rpam-theta0", "rpam-A", "rpam-t_end"):
         assert math.isfinite(widget_value(page, cls))
     # and the page still works: a change still solves
@@ -252,7 +257,8 @@ def test_lock_map_markers_move_with_phi_and_h(page, server):
 
 def test_preset_button_sets_up_the_figure(page, server, artifacts):
     open_page(page, server)
-    page.locator(".preset-fig4b button").first.click()
+    button = page.locator(".rpam-presets button", has_text="Fig 4b").first
+    button.click()
     page.wait_for_function("""() => { const m = Bokeh.documents[0].get_model_by_name('theta-revised-double-shearing');
                                       return m.data.ys.length === 7; }""", timeout=20000)
     p = rpam.get_preset("fig4b")
@@ -263,6 +269,7 @@ def test_preset_button_sets_up_the_figure(page, server, artifacts):
     assert data(page, "theta-double-shearing")["ys"] == []
     caption = texts(page.locator(".rpam-caption"))[0]
     assert p["caption"] in caption and "see REPRODUCTION.md §4.4" in caption
+    assert "bk-active" in button.get_attribute("class")  # pressed while its settings hold
     page.wait_for_function("() => location.search.includes('family=h')")
     # no link in the page leads off this server (e.g. a file name turned into a URL)
     hrefs = page.evaluate("""() => { const out = [];
