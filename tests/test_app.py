@@ -174,8 +174,9 @@ def test_presets_set_what_they_claim(ex, name):
                 assert [r.params[p["family"]] for r in ex.view.curves[m]] == list(p["values"])
     else:
         assert ex.state.family == "none"
-    assert p["caption"] in ex.curves.caption.object
-    assert f"see REPRODUCTION.md §{p['section']}" in ex.curves.caption.object.replace("`", "")
+    caption = "".join(_text_of(ex.curves.caption.object))
+    assert p["caption"] in caption and caption.startswith(p["title"] + " — ")
+    assert f"see REPRODUCTION.md §{p['section']}" in caption
 
 
 def test_a_preset_is_one_button_of_a_group_pressed_while_its_settings_hold(ex):
@@ -188,7 +189,7 @@ def test_a_preset_is_one_button_of_a_group_pressed_while_its_settings_hold(ex):
     p = rpam.get_preset("fig4b")
     assert group.value == "fig4b" and ex.state.family == "h"
     assert [r.params["h"] for r in ex.view.curves["revised-double-shearing"]] == list(p["values"])
-    assert p["caption"] in ex.curves.caption.object
+    assert p["caption"] in "".join(_text_of(ex.curves.caption.object))
     ex.state.phi = 30.0  # a setting of the user's: no longer the preset's
     assert group.value is None and ex.view.params["phi"] == 30.0 and ex.state.family == "h"
     group._process_events({"active": PRESET_NAMES.index("fig4b")})
@@ -279,8 +280,7 @@ def test_readout_lists_every_average_as_escaped_html(ex):
     from rpam_explorer.curves import paragraph as _paragraph
 
     assert _text_of(_paragraph("|2 sin φ cos 2ωt| > 1 & <b>")) == ["|2 sin φ cos 2ωt| > 1 & <b>"]
-    status = _text_of(ex.curves.status.object)
-    assert status == [f"Solved: t_end = 20 s, {len(MODEL_ORDER)} curve(s), total rotation of θ_D 360°."]
+    assert lines[-1] == f"Solved: t_end = 20 s, {len(MODEL_ORDER)} curve(s), total rotation of θ_D 360°."
     assert _text_of(ex.curves.cursor_readout.object)[0].startswith("t = 0 s, θ_D = 45°")
 
 
@@ -580,10 +580,11 @@ def test_every_control_handles_its_browser_changes_and_clicks_held_when_free(ex)
 #: with the lazy tabs' columns empty until built and the two messages above the plots
 #: made when first needed (a served session's document has one more, its template's), 283
 #: with the preset buttons one group and the duration, integration, family and window
-#: boxes built when the sidebar's "more" toggle is first opened: each model costs the
+#: boxes built when the sidebar's "more" toggle is first opened, 279 with the status line
+#: in the readout's pane and the eps_v row made with its plot: each model costs the
 #: server about a millisecond to make and serialise (docs/deployment.md), so a change that
 #: adds many should say why and raise this.
-MODEL_BUDGET = 288
+MODEL_BUDGET = 284
 
 
 def _opened():
@@ -657,11 +658,11 @@ def test_the_sessions_document_passes_bokehs_integrity_checks():
     for tab in (1, 2, 3):
         ex._tabs.active = tab
     issues = check_integrity(list(doc.models))
-    # empty by design (filled when first needed): the tab not shown yet, the eps_v plot's row
-    placeholders = [ex._lazy_cols["data"], ex.curves._volume_row]
+    # empty by design (filled when first needed): the tab not shown yet
+    placeholders = [ex._lazy_cols["data"]]
     ids = {m.id for p in placeholders for m, _ in p._models.values()}
     empty = [w for w in issues.warning if w.name == "EMPTY_LAYOUT"]
-    assert issues.error == [] and len(empty) == 2 and not [w for w in issues.warning if w not in empty]
+    assert issues.error == [] and len(empty) == 1 and not [w for w in issues.warning if w not in empty]
     assert {w.extra.split("'")[1] for w in empty} == ids
 
 
@@ -1183,3 +1184,10 @@ def test_chi_makes_the_eps_v_plot_when_first_set_and_goes_in_the_link(ex):
     assert "chi = 40.0 is not allowed: 0 <= chi < phi" in ex.controls.messages["chi"].object
     back = Explorer(session_args={"chi": [b"5"]})
     assert back.state.chi == 5.0 and back.curves.volume is not None
+    # its row, made then, is the main column's last, whether made before or after the layout
+    assert ex.__panel__()[0][1].objects[-1] is ex.curves._volume_row
+    late = Explorer()
+    main = late.__panel__()[0][1]
+    assert late.curves._volume_row is None and late.curves._rows[1] in main.objects
+    late.state.chi = 5.0
+    assert main.objects[-1] is late.curves._volume_row and late.curves._volume_row.visible

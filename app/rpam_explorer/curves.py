@@ -44,8 +44,9 @@ def paragraph(text):
 
 def preset_caption(p):
     """One line under the preset buttons: the figure, what it shows, and where it is checked."""
-    sec = p.get("section", "")
-    return (f"**{p['title']}** — {p['caption']}. (Paper §{sec}; see `REPRODUCTION.md` §{sec}.)")
+    sec = html.escape(str(p.get("section", "")))
+    return (f"<p><strong>{html.escape(p['title'])}</strong> — {html.escape(p['caption'])}. "
+            f"(Paper §{sec}; see <code>REPRODUCTION.md</code> §{sec}.)</p>")
 
 
 class CurvesView(Steps):
@@ -57,15 +58,16 @@ class CurvesView(Steps):
         self._presets = None
         self.tours = TourPanel(apply_settings, self._place_tour) if apply_settings is not None else None
         self.volume = None  # the eps_v plot, built the first time a view has chi > 0
-        self._volume_row = pn.Row(sizing_mode="stretch_width", visible=False)
+        self._volume_row = None  # its row, then (after the curves' rows)
+        self._main = None  # the main column, once laid out
         self.notes = pn.pane.Alert("", alert_type="warning", visible=False, margin=(0, 10),
                                    css_classes=["rpam-notes"])
-        self.caption = pn.pane.Markdown("", css_classes=["rpam-caption"], margin=(0, 10))
-        # the text that changes with every solve is HTML we write (escaped), not Markdown:
-        # rendering Markdown is ~1 ms of each change on the server
-        self.readout = pn.pane.HTML("", css_classes=["rpam-readout"], margin=(0, 10))
+        # the text is HTML we write (escaped), not Markdown: rendering Markdown is ~1 ms of
+        # each change on the server, and half of one of each session's opening per pane
+        self.caption = pn.pane.HTML("", css_classes=["rpam-caption"], margin=(0, 10))
+        # the averaged i of every curve, then what was solved (one pane: :meth:`text`)
+        self.readout = pn.pane.HTML("", css_classes=["rpam-readout"], margin=(0, 10), width=420)
         self.cursor_readout = pn.pane.HTML("", css_classes=["rpam-cursor"], margin=(0, 10))
-        self.status = pn.pane.HTML("", css_classes=["rpam-status"], margin=(0, 10))
         self._present = False
         # the presets: one group of buttons (one Bokeh model, not seven), the one pressed
         # showing the preset the settings are, until a setting is changed (:meth:`show_preset`)
@@ -104,7 +106,10 @@ class CurvesView(Steps):
         show = has_volume(view)
         if show and self.volume is None:
             self.volume = VolumeFigure()
-            self._volume_row.objects = [pn.pane.Bokeh(self.volume.fig, sizing_mode="stretch_width")]
+            self._volume_row = pn.Row(pn.pane.Bokeh(self.volume.fig, sizing_mode="stretch_width"),
+                                      sizing_mode="stretch_width", visible=False)
+            if self._main is not None:
+                self._main.append(self._volume_row)
         if self.volume is not None:
             self.volume.update(view)
             self._volume_row.visible = show and not self._present
@@ -127,17 +132,17 @@ class CurvesView(Steps):
                     items.append(f"{who}: no average — {msg}")
         if not view.mean_i:
             items.append("no model shown")
-        self.readout.object = (
-            f"<p><strong>Averaged i over {lo:g}°–{hi:g}° of rotation</strong> (rpam.window_mean_i)</p>"
-            "<ul>" + "".join(f"<li>{html.escape(x)}</li>" for x in items) + "</ul>")
-        notes = "\n\n".join(view.notes)
-        self.notes.object = notes
-        self.notes.visible = bool(notes) and not self._present  # the plots carry a short note
-        self.status.object = paragraph(
+        status = paragraph(
             f"Solved: t_end = {_fmt(view.params['t_end'])} s, "
             f"{sum(len(b) for b in view.curves.values())} curve(s), "
             f"total rotation of θ_D {float(rpam.rotation_of(view.flow)[-1]):.6g}°."
         )
+        self.readout.object = (
+            f"<p><strong>Averaged i over {lo:g}°–{hi:g}° of rotation</strong> (rpam.window_mean_i)</p>"
+            "<ul>" + "".join(f"<li>{html.escape(x)}</li>" for x in items) + "</ul>" + status)
+        notes = "\n\n".join(view.notes)
+        self.notes.object = notes
+        self.notes.visible = bool(notes) and not self._present  # the plots carry a short note
         self.cursor_text(view, t)
 
     def cursor_text(self, view, t):
@@ -160,7 +165,6 @@ class CurvesView(Steps):
                                    margin=(0, 10))
         self._panes = {name: pn.pane.Bokeh(fig, sizing_mode="stretch_width")
                        for name, fig in (("strain", f.strain), ("theta", f.theta), ("dev", f.dev))}
-        self._text = pn.Column(self.readout, self.status, width=420)
         self._rows = (pn.Row(sizing_mode="stretch_width"), pn.Row(sizing_mode="stretch_width"))
         self.show_controls = pn.widgets.Toggle(label="Controls", value=True, width=90,
                                                css_classes=["rpam-show-controls"])
@@ -180,9 +184,10 @@ class CurvesView(Steps):
         main = pn.Column(
             self._title, presets, *tops, self.notes,
             pn.Row(w["cursor"], pn.Column(w["x_axis"], self.cursor_readout)),  # the player has its title
-            *self._rows, self._volume_row,
+            *self._rows, *([self._volume_row] if self._volume_row is not None else []),
             sizing_mode="stretch_width",
         )
+        self._main = main
 
         def place_top(c, pane):  # one made later: after the preset bar, "other" after "url"
             anchor = m["url"] if c == "other" and "url" in m else presets
@@ -204,7 +209,7 @@ class CurvesView(Steps):
         if present:
             top.objects, bottom.objects = [p["theta"], p["dev"]], []
         else:
-            top.objects, bottom.objects = [p["strain"], p["theta"]], [p["dev"], self._text]
+            top.objects, bottom.objects = [p["strain"], p["theta"]], [p["dev"], self.readout]
         self._present = present
         if self.volume is not None:
             self._volume_row.visible = not present and bool(self.volume.src.data["xs"])
