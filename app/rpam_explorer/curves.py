@@ -28,7 +28,10 @@ PRESET_WIDTH = 58
 
 
 class PresetButtons(pn.widgets.RadioButtonGroup):
-    """Panel's group of buttons with none pressed until one is (Panel's presses the first)."""
+    """Panel's group of buttons with none pressed until one is: Panel's presses the first
+    when made without a value, unless the class allows none (its ``_allows_none``, as
+    Panel's AutocompleteInput does; tests/test_app.py checks that a fresh session's has
+    none)."""
 
     _allows_none = True
 

@@ -344,8 +344,8 @@ class Explorer(Steps, pn.viewable.Viewer):
         return ok
 
     def apply_settings(self, settings):
-        """Set the session's settings ``settings`` (a guided tour step's, the data view's)
-        with one solve."""
+        """Set the session's settings ``settings`` (a guided tour step's) with one solve; no
+        preset's button stays pressed."""
         self.curves.show_preset(None)
         return self._apply(settings)
 
