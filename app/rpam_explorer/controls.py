@@ -1,5 +1,7 @@
 """The controls of a session: widgets made from the :class:`~.state.SessionState`
-parameters, a message pane next to each control, and the sidebar that holds them.
+parameters, a message pane next to each control, and the sidebar that holds them. Some are
+made when first needed: the message panes, the boxes of the flows other than the RPAM field
+(flow_controls.py), and those under the sidebar's "More" toggle (:data:`MORE_WIDGETS`).
 
 Every widget writes the state; what follows a change (one solve, fanned out to the views)
 is the Explorer's business. Browser changes of each control skip Panel's debounce and go
