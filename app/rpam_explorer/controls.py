@@ -222,7 +222,7 @@ class Controls(Steps):
             self.build_more()
         pane = message_pane(c)
         col = self._where.get(c, self._col)
-        if col is not None and c in self._after:
+        if col is not None:
             anchor = self._after[c]
             col.insert(col.objects.index(anchor) + 1, pane)
         return pane
@@ -244,16 +244,12 @@ class Controls(Steps):
             (w["phi"], "phi"), (w["h"], "h"), (w["theta0"], "theta0"), (w["chi"], "chi"),
             (heading("Flow: the loading path"), None), (w["flow"], "flow"),
             (w["A"], None), (pi["A"], "A"), (w["omega"], None), (pi["omega"], "omega"),
-            (self.more, None),
+            # the areas built when first needed, if they were before the layout
+            *([(self.flow.area, None)] if self.flow.area is not None else []),
+            (self.more, None), *([(self.more_area, None)] if self.more_area is not None else []),
             (heading("Download"), None), (w["csv_model"], None), (self.download, None),
         ]
-        objects = self._with_messages(items)
-        if self.flow.area is not None:
-            objects.insert(objects.index(self.messages["omega"] if "omega" in self.messages else pi["omega"]) + 1,
-                           self.flow.area)
-        if self.more_area is not None:
-            objects.insert(objects.index(self.more) + 1, self.more_area)
-        col = pn.Column(*objects, width=340, scroll=False)
+        col = pn.Column(*self._with_messages(items), width=340, scroll=False)
         self._col = col
         if self.flow.area is None:  # the flow's boxes go after omega's message when built
             def place(area):

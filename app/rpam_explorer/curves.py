@@ -83,10 +83,8 @@ class CurvesView(Steps):
         one_message(self.presets)
 
     def _on_preset(self, event):
-        if self._showing or event.new is None:
-            return
-        if not self._apply_preset(event.new):
-            self.show_preset(None)
+        if not self._showing and event.new is not None:
+            self._apply_preset(event.new)  # which presses its button, or none if it failed
 
     def show_preset(self, name):
         """Press the button of preset ``name`` (None: none), without applying it."""
