@@ -7,7 +7,7 @@ The test suite runs the same properties (tests/_fuzz.py: solve, solve_batch with
 round trip, the CLI) with one fixed seed, so that CI is deterministic; finding new failures
 is this script's job. Run it before resolving any issue that changes validation, the
 solver or the CLI. Each seed runs all three properties at ``--scale`` times the suite's
-numbers of cases (6000, 2000, 2000). A seed replays exactly (the same cases in any
+numbers of cases (2000, 500, 700). A seed replays exactly (the same cases in any
 process: tests/_fuzz.py pins Hypothesis's constant pool), here with ``--seed`` or in the
 suite with ``RPAM_FUZZ_SEED=<seed> python -m pytest tests/test_fuzz.py``.
 

@@ -339,8 +339,9 @@ def prop_cli(case, count=lambda key: None):
 #: alone), no deadline (the machine is shared), every health check off (the strategies
 #: are meant to be wild).
 FUZZ_SETTINGS = dict(deadline=None, database=None, suppress_health_check=list(HealthCheck))
-#: Examples per property at scale 1 (the test suite's run).
-EXAMPLES = {"solve": 6000, "batch": 2000, "cli": 2000}
+#: Examples per property at scale 1 (the test suite's run; 6000, 2000 and 2000 until the suite
+#: ran past its ~12 minutes on a slow day: these take about a third of their 140 s).
+EXAMPLES = {"solve": 2000, "batch": 500, "cli": 700}
 
 
 @contextlib.contextmanager

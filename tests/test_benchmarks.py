@@ -52,7 +52,7 @@ def test_fuzz_hunt_replays_a_seed_and_reports_a_failure(fuzz, monkeypatch):
     RPAM_FUZZ_SEED promise), and a property that fails is reported with its seed."""
     seed, counts, _, failures = fuzz.run_seed(912758730, 0.01)
     assert seed == 912758730 and not failures
-    assert sum(counts.values()) == 60 + 20 + 20
+    assert sum(counts.values()) == 20 + 5 + 7
     assert fuzz.run_seed(912758730, 0.01)[1] == counts
     from tests import _fuzz
 
