@@ -27,7 +27,10 @@ The same run's baseline, before and after (``--no-baseline`` skips it): a bare B
 sessions opened one after another by the same client; its server CPU time per session, and
 the explorer's per session as a multiple of it. This machine's speed moves by up to 1.7x
 within minutes (a fixed pure-Python loop took 360 to 700 ms the same morning), and the
-bare page's cost moves with it: the multiple is what compares runs.
+bare page's cost moves with it: the multiple is what compares runs. And the stack's floor,
+measured the same way: the design card's minimum in plain Panel (five sliders made from
+param parameters and three figures with one line each, ``panel serve`` with the explorer's
+server settings), what any session built on Panel's widgets and panes costs at least here.
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import importlib.util
+import os
 import random
 import statistics
 import subprocess
@@ -142,6 +146,47 @@ curdoc().add_root(column(Slider(start=0.5, end=90, value=35, step=0.5, title="ph
 BARE_SESSIONS = 20
 
 
+#: The same run's second baseline, the stack's floor: the design card's minimum in plain Panel
+#: (the five sliders made from param parameters, three figures with one line each; no solve,
+#: no legend, no tab), served by ``panel serve`` with the explorer's server settings (Panel's
+#: --reuse-sessions, Bokeh's document validation off). What a session of anything built on
+#: Panel's widgets and panes costs at least on this machine.
+PANEL_APP = """
+import panel as pn
+import param
+from bokeh.models import ColumnDataSource
+from bokeh.plotting import figure
+
+
+class Minimal(pn.viewable.Viewer):
+    phi = param.Number(35.0, bounds=(0.5, 90), step=0.5, label="φ [°]")
+    h = param.Number(1.0, bounds=(0, 10), step=0.1, label="h [-]")
+    theta0 = param.Number(0.0, bounds=(-90, 90), step=0.5, label="θ_T⁰ [°]")
+    A = param.Number(0.1257, bounds=(0.001, 1), step=0.001, label="A [1/s]")
+    omega = param.Number(0.05, bounds=(0, 1), step=0.01, label="ω [rad/s]")
+
+    def __init__(self, **params):
+        super().__init__(**params)
+        self.figures = []
+        for k, title in enumerate(("strain circle", "θ_T against θ_D", "i against t")):
+            src = ColumnDataSource({"x": [0.0, 1.0, 2.0], "y": [0.0, 1.0, 0.0]},
+                                   name="theta-double-shearing" if k == 1 else f"s{k}")
+            fig = figure(height=300, title=title, sizing_mode="stretch_width")
+            fig.line("x", "y", source=src)
+            self.figures.append(fig)
+        self.widgets = [pn.widgets.FloatSlider.from_param(self.param[p])
+                        for p in ("phi", "h", "theta0", "A", "omega")]
+
+    def __panel__(self):
+        return pn.Row(pn.Column(*self.widgets, width=300),
+                      pn.Column(*(pn.pane.Bokeh(f, sizing_mode="stretch_width") for f in self.figures),
+                                sizing_mode="stretch_width"))
+
+
+Minimal().servable()
+"""
+
+
 async def _bare_opens(url, n):
     sessions = []
     for _ in range(n):
@@ -151,16 +196,24 @@ async def _bare_opens(url, n):
     return sessions
 
 
-def bare_baseline(tmp):
-    """(server CPU s per session, Bokeh models) of the bare page, BARE_SESSIONS opened one
-    after another (after two to warm it), closed after."""
-    script = Path(tmp) / "bare.py"
-    script.write_text(BARE_APP)
+def _server(kind, script, port):
+    origin = ["--port", str(port), "--address", "127.0.0.1", "--allow-websocket-origin", f"127.0.0.1:{port}"]
+    if kind == "bare":
+        return [sys.executable, "-m", "bokeh", "serve", str(script), *origin]
+    return [sys.executable, "-m", "panel", "serve", str(script), *origin, "--reuse-sessions"]
+
+
+def bare_baseline(tmp, kind="bare"):
+    """(server CPU s per session, Bokeh models) of the bare Bokeh page (``kind`` "bare") or
+    the minimal Panel page ("panel"), BARE_SESSIONS opened one after another (after two to
+    warm it), closed after."""
+    script = Path(tmp) / f"{kind}.py"
+    script.write_text(BARE_APP if kind == "bare" else PANEL_APP)
     port = load.latency.free_port()
-    proc = subprocess.Popen([sys.executable, "-m", "bokeh", "serve", str(script), "--port", str(port),
-                             "--address", "127.0.0.1", "--allow-websocket-origin", f"127.0.0.1:{port}"],
+    env = dict(os.environ) if kind == "bare" else dict(os.environ, BOKEH_VALIDATE_DOC="false")
+    proc = subprocess.Popen(_server(kind, script, port), env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    url = f"http://127.0.0.1:{port}/bare/"
+    url = f"http://127.0.0.1:{port}/{kind}/"
     try:
         load.latency.wait_http(url, proc)
 
@@ -239,7 +292,8 @@ def main(argv=None):
                     help="open sessions changing φ while the N open (default 3)")
     ap.add_argument("--url", help="measure this server instead of starting one (no CPU or RSS figures)")
     ap.add_argument("--no-baseline", action="store_true",
-                    help="skip the bare Bokeh page measured before and after (the same run's baseline)")
+                    help="skip the bare Bokeh page and the minimal Panel page measured before and after "
+                         "(the same run's baselines)")
     ap.add_argument("--sources", type=int, default=1,
                     help="clients leave from 127.0.0.1 ... 127.0.0.K in turn (default 1), for a proxy "
                          "that hashes the client address")
@@ -252,9 +306,12 @@ def main(argv=None):
             asyncio.run(run(args, args.url.rstrip("/") + "/", None, None))
             return 0
         base = [] if args.no_baseline else [bare_baseline(tmp)]
+        floor = [] if args.no_baseline else [bare_baseline(tmp, "panel")]
         if base:
             print(f"baseline: a bare Bokeh page ({base[0][1]} models, bokeh serve), {base[0][0]:.4f} s "
                   f"of server time per session ({BARE_SESSIONS} one after another)")
+            print(f"floor: the design card's minimum in plain Panel ({floor[0][1]} models, panel serve), "
+                  f"{floor[0][0]:.4f} s per session ({floor[0][0] / base[0][0]:.1f} bare pages)")
         log_path = Path(tmp) / "server.log"
         proc, url = load.start_explorer(args.num_procs, log_path)
         try:
@@ -265,10 +322,14 @@ def main(argv=None):
             load.stop_explorer(proc)
         if base:
             base.append(bare_baseline(tmp))
+            floor.append(bare_baseline(tmp, "panel"))
             b = (base[0][0] + base[1][0]) / 2
+            f = (floor[0][0] + floor[1][0]) / 2
             print(f"baseline after: {base[1][0]:.4f} s per session; the explorer's server time per session "
                   f"in bare pages (their mean, {b:.4f} s): "
                   + ", ".join(f"N = {n}: {per / b:.1f}" for n, per in per_session))
+            print(f"floor after: {floor[1][0]:.4f} s per session; the explorer's in minimal Panel pages "
+                  f"(their mean, {f:.4f} s): " + ", ".join(f"N = {n}: {per / f:.1f}" for n, per in per_session))
     print("targets: <= 0.2 s of server time per session; N = 40 all open within 10 s with 0 errors; "
           "changes meanwhile p95 <= 4x the alone p50")
     return 0

@@ -86,3 +86,26 @@ def test_opening_baseline_is_a_bare_bokeh_page_the_protocol_client_reads():
     pulled = doc.to_json(deferred=False)
     slider, source = opening.wsclient.find_models(pulled)
     assert doc.get_model_by_id(slider).title == "phi" and doc.get_model_by_id(source).name == "theta-double-shearing"
+
+
+def test_opening_floor_is_the_design_cards_minimum_in_plain_panel():
+    """benchmarks/opening.py's second baseline, the stack's floor: five sliders made from the
+    param parameters of the design card (φ, h, θ_T⁰, A, ω) and three figures with one line
+    each, served by ``panel serve``; the protocol client finds its φ slider and the source."""
+    pytest.importorskip("panel")
+    import panel as pn
+    from bokeh.document import Document
+
+    opening = _bench("opening")
+    script, served = opening.PANEL_APP.rsplit("\n", 2)[0], opening.PANEL_APP.rstrip().rsplit("\n", 1)[1]
+    assert served == "Minimal().servable()"
+    ns = {}
+    exec(compile(script, "panel.py", "exec"), ns)
+    app = ns["Minimal"]()
+    assert [w.name for w in app.widgets] == ["φ [°]", "h [-]", "θ_T⁰ [°]", "A [1/s]", "ω [rad/s]"]
+    assert all(isinstance(w, pn.widgets.FloatSlider) for w in app.widgets) and len(app.figures) == 3
+    doc = Document()
+    doc.add_root(app.__panel__().get_root(doc))
+    slider, source = opening.wsclient.find_models(doc.to_json(deferred=False))
+    assert doc.get_model_by_id(slider).title == "φ [°]"
+    assert doc.get_model_by_id(source).name == "theta-double-shearing"
