@@ -203,7 +203,7 @@ def _server(kind, script, port):
     return [sys.executable, "-m", "panel", "serve", str(script), *origin, "--reuse-sessions"]
 
 
-def bare_baseline(tmp, kind="bare"):
+def page_baseline(tmp, kind="bare"):
     """(server CPU s per session, Bokeh models) of the bare Bokeh page (``kind`` "bare") or
     the minimal Panel page ("panel"), BARE_SESSIONS opened one after another (after two to
     warm it), closed after."""
@@ -305,8 +305,8 @@ def main(argv=None):
             print(f"explorer at {args.url}")
             asyncio.run(run(args, args.url.rstrip("/") + "/", None, None))
             return 0
-        base = [] if args.no_baseline else [bare_baseline(tmp)]
-        floor = [] if args.no_baseline else [bare_baseline(tmp, "panel")]
+        base = [] if args.no_baseline else [page_baseline(tmp)]
+        floor = [] if args.no_baseline else [page_baseline(tmp, "panel")]
         if base:
             print(f"baseline: a bare Bokeh page ({base[0][1]} models, bokeh serve), {base[0][0]:.4f} s "
                   f"of server time per session ({BARE_SESSIONS} one after another)")
@@ -321,8 +321,8 @@ def main(argv=None):
         finally:
             load.stop_explorer(proc)
         if base:
-            base.append(bare_baseline(tmp))
-            floor.append(bare_baseline(tmp, "panel"))
+            base.append(page_baseline(tmp))
+            floor.append(page_baseline(tmp, "panel"))
             b = (base[0][0] + base[1][0]) / 2
             f = (floor[0][0] + floor[1][0]) / 2
             print(f"baseline after: {base[1][0]:.4f} s per session; the explorer's server time per session "
