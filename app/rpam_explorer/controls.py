@@ -107,7 +107,6 @@ class Controls(Steps):
         # so are the two above the plots ("url", "other"), placed by ``place_top``
         self._col = None  # the sidebar, once laid out
         self._after = {}  # control -> what its message follows in the sidebar
-        self._where = {}  # control -> the column that holds it, when not the sidebar itself
         self.place_top = None  # (control, pane) -> None: set by the main column, once laid out
         self.messages = Messages(self._make_message)
         # the flow selector; its parameter boxes are built when another flow is first chosen
@@ -171,8 +170,6 @@ class Controls(Steps):
         ]
         self.more_area = area = pn.Column(*self._with_messages(items), margin=0,
                                           visible=bool(self.more.value))
-        for c in MORE_CONTROLS:
-            self._where[c] = area
         if self._col is not None:
             self._col.insert(self._col.objects.index(self.more) + 1, area)
         return area
@@ -221,7 +218,7 @@ class Controls(Steps):
         if c in MORE_CONTROLS:
             self.build_more()
         pane = message_pane(c)
-        col = self._where.get(c, self._col)
+        col = self.more_area if c in MORE_CONTROLS else self._col  # the column that holds c
         if col is not None:
             anchor = self._after[c]
             col.insert(col.objects.index(anchor) + 1, pane)
