@@ -679,13 +679,112 @@ def _document_json(doc=None):
     return re.sub(r'"name": "([A-Za-z]+)\d{5}"', r'"name": "\1#"', text)  # Panel's counted names
 
 
+def _mutables(obj):
+    """Every mutable value reachable from ``obj`` through attributes, Bokeh property values
+    and containers: {id: value} (models, lists, dicts, sets, arrays and the like)."""
+    from bokeh.core.has_props import HasProps
+    from bokeh.core.property.singletons import Intrinsic, Undefined
+    from bokeh.util.dataclasses import Unspecified
+
+    seen, todo = {}, [obj]
+    while todo:
+        v = todo.pop()
+        if v is Undefined or v is Intrinsic or v is Unspecified:  # Bokeh's singletons
+            continue
+        if isinstance(v, (type(None), bool, int, float, complex, str, bytes, tuple, np.generic)) and not (
+                isinstance(v, tuple) and any(not isinstance(x, (int, float, str, type(None))) for x in v)):
+            continue
+        if id(v) in seen or isinstance(v, type):
+            continue
+        seen[id(v)] = v
+        if isinstance(v, HasProps):
+            todo += list(v._property_values.values()) + list(v._unstable_default_values.values())
+        elif isinstance(v, dict):
+            todo += list(v.keys()) + list(v.values())
+        elif isinstance(v, (list, set, frozenset, tuple)):
+            todo += list(v)
+        elif hasattr(v, "__dict__") and not isinstance(v, np.ndarray):
+            todo += list(vars(v).values())
+    return seen
+
+
+def test_a_sessions_figures_are_a_copy_that_shares_nothing_mutable():
+    """copies.py: a session's figures are a copy of the process's template; the copy and
+    the template, and two copies, share no model, no container and no array; changing a
+    copy's data, titles and renderers changes neither the template nor another copy."""
+    from rpam_explorer import copies
+    from rpam_explorer.plots import Figures
+
+    a, b = Figures.copied(), Figures.copied()
+    template = copies._TEMPLATES[Figures.__qualname__]
+    assert type(a) is type(template) is Figures and a is not template
+    ma, mb, mt = _mutables(a), _mutables(b), _mutables(template)
+    assert len(ma) == len(mb) == len(mt) > 400
+    assert not (set(ma) & set(mt)) and not (set(ma) & set(mb))
+    ids = lambda f: {m.id for m in f.theta.references() | f.dev.references() | f.strain.references()}  # noqa: E731
+    assert not (ids(a) & ids(template)) and not (ids(a) & ids(b))
+    # the same structure: what a figure holds is the copy of what the template's holds
+    assert a.r_theta["cosserat"] in a.theta.renderers and a.r_theta["cosserat"].data_source is a.src_theta["cosserat"]
+    assert a.theta.x_scale is a.dev.y_scale and a.theta.toolbar is not template.theta.toolbar
+    a.src_theta["cosserat"].data = {"xs": [np.array([1.0, 2.0])], "ys": [np.array([3.0, 4.0])],
+                                    "color": ["red"], "value": [1.0], "label": ["x"]}
+    a.src_E.data["x"] = [9.0]
+    a.theta.title.text = "changed"
+    a.theta.renderers.append(a.r_i["coaxial"])
+    a.theta_legend.items.append(a.i_legend.items[0])
+    for f in (template, b):
+        assert f.src_theta["cosserat"].data["xs"] == [] and f.src_E.data["x"] == []
+        assert f.theta.title.text == "θ_T against θ_D"
+        assert len(f.theta.renderers) == len(template.theta.renderers) == len(a.theta.renderers) - 1
+        assert f.theta_legend.items == []
+    # a change of a copy's container is seen by its own model, as Bokeh's containers are
+    events = []
+    a.src_E.on_change("data", lambda attr, old, new: events.append(attr))
+    a.src_E.data["y"] = [1.0]
+    assert events == ["data"]
+
+
+def test_figures_copied_or_made_afresh_serialise_the_same_document():
+    """A session whose figures are copies (copies.py) has the same document, JSON model for
+    model, as one whose figures are made afresh; and what cannot be copied is refused."""
+    from bokeh.document import Document
+    from bokeh.models import ColumnDataSource, CustomJS, Slider
+
+    from rpam_explorer import copies
+
+    copied = _document_json()
+    copies.ENABLED = False
+    try:
+        fresh = _document_json()
+    finally:
+        copies.ENABLED = True
+    assert copied == fresh
+    s = Slider(start=0, end=1, value=0.5)
+    s.on_change("value", lambda attr, old, new: None)
+    holder = type("Holder", (), {})()
+    holder.model = s
+    with pytest.raises(copies.NotCopyable, match="Python callbacks"):
+        copies.copy_models(holder)
+    holder.model = ColumnDataSource({"x": [1]})
+    Document().add_root(holder.model)
+    with pytest.raises(copies.NotCopyable, match="belongs to a document"):
+        copies.copy_models(holder)
+    holder.model = CustomJS(code="")
+    holder.callback = print
+    with pytest.raises(copies.NotCopyable, match="not a value this module copies"):
+        copies.copy_models(holder)
+
+
 def test_cached_bokeh_defaults_serialise_the_same_document():
     """defaults.py remembers Bokeh's immutable property defaults per (property, class): the
     document of a session is the same JSON with it as with Bokeh's own code, and nothing
-    cached is mutable (so nothing a session could change is shared)."""
-    from rpam_explorer import defaults
+    cached is mutable (so nothing a session could change is shared). The figures are made
+    afresh here (not copied, copies.py), so that each document's every model is made by the
+    code compared."""
+    from rpam_explorer import copies, defaults
 
     defaults.uninstall()
+    copies.ENABLED = False
     try:
         plain = _document_json()
         assert defaults.cache_stable_defaults() and defaults.cache_stable_defaults()
@@ -699,6 +798,7 @@ def test_cached_bokeh_defaults_serialise_the_same_document():
                 k = next(k for k, (a, b) in enumerate(zip(plain, other)) if a != b)
                 pytest.fail(f"differs at {k}: {plain[k - 200:k + 100]!r} / {other[k - 200:k + 100]!r}")
     finally:
+        copies.ENABLED = True
         defaults.cache_stable_defaults()
 
 

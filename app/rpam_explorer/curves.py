@@ -56,7 +56,7 @@ class CurvesView(Steps):
     """The curves of one session, with its readouts and preset buttons."""
 
     def _made(self, apply_preset, apply_settings=None):
-        self.figures = yield from Figures.in_steps()
+        self.figures = Figures.copied()
         yield
         self._presets = None
         self.tours = TourPanel(apply_settings, self._place_tour) if apply_settings is not None else None

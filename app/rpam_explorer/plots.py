@@ -19,6 +19,7 @@ from bokeh.plotting import figure
 
 import rpam
 
+from . import copies
 from .steps import Steps
 
 #: Drawing order of the models and their colours (base colour, palette of a family).
@@ -292,7 +293,15 @@ def link_legend_clicks(legend, pairs):
 
 
 class Figures(Steps):
-    """The three figures of one session and their data sources (named, for the browser tests)."""
+    """The three figures of one session and their data sources (named, for the browser tests).
+
+    A session takes :meth:`copied`: a copy of the figures made once per process (copies.py),
+    the same models in a tenth of the time of making them."""
+
+    @classmethod
+    def copied(cls):
+        """New figures for a session: a copy of this process's (copies.copied)."""
+        return copies.copied(cls.__qualname__, cls)
 
     def _made(self):
         self._signatures = {}
