@@ -602,3 +602,91 @@ def test_each_page_gets_a_session_of_its_own_built_from_its_link(server):
     # steps (turns.py) while the server went on with the others
     assert len(re.findall(r"session \S+ built in \d{2,} steps", server.log())) >= 2, server.log()
     assert log_is_clean(server.log()), server.log()
+
+
+def _page_shape(html):
+    """A page with what Bokeh makes up per render (the roots' element ids, the id of its
+    JSON script) and its token taken out."""
+    html = re.sub(r'"token":"[^"]+"', '"token":"<token>"', html)
+    html = re.sub(r"[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}", "<element>", html)
+    return re.sub(r"\bp\d+\b", "<id>", html)
+
+
+def test_pages_of_the_kept_session_are_rendered_once_each_with_its_own_token(monkeypatch):
+    """pages.py: Panel renders the kept session's page once; a later GET of it gets that page
+    with its own token in place of the first one's. It is rendered again when the document
+    gains a model or another class of model, for another session or title, and always for
+    the kept session's own page (its own token)."""
+    from panel.io import server as panel_server
+
+    from rpam_explorer import pages
+
+    calls = []
+
+    def render(session, resources, title, token=None, **kwargs):
+        calls.append(token)
+        return f"<html><title>{title}</title><script>{{\"token\":\"{token}\"}}</script> {len(session.document.models)}</html>"
+
+    class Doc:
+        def __init__(self, models):
+            self.models, self.roots = models, models[:1]
+
+    class Root:
+        def __init__(self, k):
+            self.id = f"p{k}"
+
+    class Session:
+        def __init__(self, models):
+            self.token, self.document = "kept-token", Doc(models)
+
+    class Res:
+        mode, root_url, absolute = "server", "/", False
+
+    pages.uninstall()
+    monkeypatch.setattr(panel_server, "server_html_page_for_session", render)
+    assert pages.keep_pages() and pages.keep_pages()  # idempotent
+    page = panel_server.server_html_page_for_session
+    try:
+        kept = Session([Root(1), Root(2)])
+        assert page(kept, Res(), "t", token="kept-token") == render(kept, Res(), "t", token="kept-token")
+        calls.clear()
+        first = page(kept, Res(), "t", token="tok-A")
+        second = page(kept, Res(), "t", token="tok-B")
+        assert calls == ["tok-A"]  # rendered once
+        assert second == first.replace("tok-A", "tok-B") and "tok-A" not in second
+        page(kept, Res(), "t", token="kept-token")
+        assert calls == ["tok-A", "kept-token"]  # its own page: always Panel's
+        page(kept, Res(), "other title", token="tok-C")
+        assert calls[-1] == "tok-C"
+        kept.document.models.append(Root(3))  # one model more: rendered again
+        third = page(kept, Res(), "t", token="tok-D")
+        assert calls[-1] == "tok-D" and third.endswith(" 3</html>")
+        kept.document.models[-1] = "a model of another class"
+        page(kept, Res(), "t", token="tok-E")
+        assert calls[-1] == "tok-E"
+        other = Session([Root(1), Root(2)])  # another kept session (another process's app)
+        page(other, Res(), "t", token="tok-F")
+        assert calls[-1] == "tok-F"
+        n = len(calls)
+        page(other, Res(), "t", token="tok-G")
+        assert len(calls) == n
+    finally:
+        pages.uninstall()
+    assert panel_server.server_html_page_for_session is render
+
+
+@pytest.mark.server
+def test_served_pages_differ_only_in_their_token_and_element_ids(server):
+    """The served pages (the first after the kept session's, rendered by Panel, and those
+    after it, kept by pages.py) are the same page but for their tokens and the ids Bokeh
+    makes up per render, and each page's token is its own: a session of its own, with its
+    link's settings (checked through the protocol in
+    test_each_page_gets_a_session_of_its_own_built_from_its_link)."""
+    bodies = []
+    for q in ("", "?phi=20", "", "?phi=42.5&h=3"):
+        status, _, body = raw_get(server.port, "/" + q, timeout=120)
+        assert status == 200
+        bodies.append(body.decode())
+    assert len({_page_shape(b) for b in bodies}) == 1
+    assert len({_token_session_id(b) for b in bodies}) == len(bodies)
+    assert "<title>rpam explorer</title>" in bodies[-1] and "static/js/bokeh.min.js" in bodies[-1]

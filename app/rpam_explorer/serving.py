@@ -188,13 +188,15 @@ def process_hooks():
     container defaults made when first read (defaults.py), Panel's synced parameters read
     once per model made (synced.py), Panel's design modifiers worked out once per
     component class (modifiers.py), the sessions built one at a time after the work already
-    waiting (turns.py), and the /components guard.
+    waiting (turns.py), the page of the kept session rendered once (pages.py), and the
+    /components guard.
     Applied by :func:`main` and again by :func:`session`, so that ``panel serve app/app.py``
     gets them too."""
     from .closed import quiet_closed_connections, tolerate_detached_sessions
     from .defaults import cache_stable_defaults
     from .modifiers import modifiers_once_per_class
     from .nodelay import apply_nodelay
+    from .pages import keep_pages
     from .synced import synced_params_once
     from .turns import build_in_turns
 
@@ -203,6 +205,7 @@ def process_hooks():
     synced_params_once()
     modifiers_once_per_class()
     build_in_turns()
+    keep_pages()
     quiet_closed_connections()
     tolerate_detached_sessions()
     guard_component_route()

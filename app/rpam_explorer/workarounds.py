@@ -9,8 +9,9 @@ the ones to re-check, when the installed Panel or Bokeh is not the locked one. T
 per-process fixes are elsewhere, one module each: TCP_NODELAY on the websocket (nodelay.py),
 quiet closed connections (closed.py), Bokeh's property defaults computed once (defaults.py),
 Panel's synced parameters read once per model made (synced.py), Panel's design modifiers
-worked out once per component class (modifiers.py), Bokeh's property checks
-off while a session is built in steps, its conversions kept (unvalidated.py),
+worked out once per component class (modifiers.py), a session's figures copied from one set
+made per process (copies.py), the kept session's page rendered once (pages.py), Bokeh's
+property checks off while a session is built in steps, its conversions kept (unvalidated.py),
 the stylesheets served locally (offline.py), Bokeh's unchanged inline-style rewrites skipped
 in the browser (browser.py), sessions built in turns (turns.py), Panel's /components route
 guarded (serving.py).
@@ -113,6 +114,19 @@ CHECKED_ON = (
              "tests/test_app_turns.py::test_a_build_waits_for_a_message_being_handled_while_it_waits_on_its_socket",
              "tests/test_app_serve.py::test_each_page_gets_a_session_of_its_own_built_from_its_link",
              "tests/test_app_serve.py::test_main_applies_the_nodelay_hook_before_serving")),
+    Checked("every Bokeh model of a session's figures made through the property machinery "
+            "(HasProps.__init__, PropertyDescriptor.__set__), copied instead from one set per process "
+            "(HasProps._property_values, _unstable_default_values, PropertyValueContainer._register_owner, "
+            "the callback managers' and HasDocumentRef's instance state)",
+            "rpam_explorer.copies:copied", "1.9.6", "3.9.2",
+            ("tests/test_app.py::test_a_sessions_figures_are_a_copy_that_shares_nothing_mutable",
+             "tests/test_app.py::test_figures_copied_or_made_afresh_serialise_the_same_document")),
+    Checked("the page of the kept session rendered anew for every GET "
+            "(panel.io.server.server_html_page_for_session, DocHandler.get with --reuse-sessions)",
+            "rpam_explorer.pages:keep_pages", "1.9.6", "3.9.2",
+            ("tests/test_app_serve.py::test_pages_of_the_kept_session_are_rendered_once_each_with_its_own_token",
+             "tests/test_app_serve.py::test_served_pages_differ_only_in_their_token_and_element_ids",
+             "tests/test_app_serve.py::test_each_page_gets_a_session_of_its_own_built_from_its_link")),
     Checked("a layout's Bokeh models made in one get_root, or with a walk of the document per "
             "change (bokeh DocumentModelManager._push_freeze, panel Panel._batch_update, "
             "Viewable._preprocess)",
