@@ -775,6 +775,35 @@ def test_figures_copied_or_made_afresh_serialise_the_same_document():
         copies.copy_models(holder)
 
 
+def test_data_spec_values_serialise_as_bokehs_own():
+    """defaults._value_checks_once: a data spec's value (a fixed value, a field name, a
+    colour, a dict, a value with units) serialises as with Bokeh's own method, and the
+    check it keeps per property is made once."""
+    from bokeh.core.property.dataspec import DataSpec
+    from bokeh.models import Circle, MultiLine, Scatter, Text, VStrip
+
+    from rpam_explorer import defaults
+
+    defaults.cache_stable_defaults()
+    ours = DataSpec.to_serializable
+    bokehs = ours.__wrapped__
+    cases = [(Scatter, "size", 11), (Scatter, "size", "sizes"), (Scatter, "fill_color", "color"),
+             (Scatter, "fill_color", "#1f5fa8"), (Scatter, "fill_color", "firebrick"),
+             (Scatter, "fill_color", (10, 20, 30)), (MultiLine, "line_color", "color"),
+             (MultiLine, "line_width", 2), (MultiLine, "xs", "xs"), (VStrip, "x0", "x0"),
+             (VStrip, "fill_alpha", 0.08), (Scatter, "marker", "circle"), (Scatter, "angle", 0.5),
+             (Circle, "radius", 3), (Text, "text", "label"), (Scatter, "size", {"field": "s"}),
+             (Scatter, "size", {"value": 4}), (Scatter, "fill_color", None)]
+    for cls, name, value in cases:
+        glyph = cls()
+        prop = glyph.lookup(name).property
+        a, b = bokehs(prop, glyph, name, value), ours(prop, glyph, name, value)
+        assert type(a) is type(b) and a == b, (cls.__name__, name, value, a, b)
+    check = Scatter.lookup("size").property._rpam_fixed_value
+    ours(Scatter.lookup("size").property, Scatter(), "size", 3)
+    assert Scatter.lookup("size").property._rpam_fixed_value is check
+
+
 def test_cached_bokeh_defaults_serialise_the_same_document():
     """defaults.py remembers Bokeh's immutable property defaults per (property, class): the
     document of a session is the same JSON with it as with Bokeh's own code, and nothing

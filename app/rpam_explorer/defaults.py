@@ -62,6 +62,14 @@ remembered here as immutable (it holds no model); and hoists Bokeh's per-call im
 type tests out of the value visitor (numbers, strings, None and arrays hold no model: Bokeh
 does not look into arrays). Themed and other descriptors are read as before. The same
 models are found in the same order (a test).
+
+Serialising a model reads only its set, per-instance, themed and required properties (above),
+in Bokeh's order, without going through the others one by one. And a data spec's value (a
+glyph's ``size``, ``line_color``, ...) is serialised with Bokeh's method, but for the check
+of whether the value is a fixed value rather than a field name: Bokeh made that check, a
+property type with no state, anew for every value (:func:`_value_checks_once`), a fifth of
+the time a session's document took to serialise (in-process, alternating: 10.7-11.5 against
+13.6-14.7 ms). Each data spec makes its check once, with Bokeh's code.
 """
 
 from __future__ import annotations
@@ -104,6 +112,7 @@ def cache_stable_defaults():
     PropertyDescriptor._get_default = _get_default
     _cache_lookups()
     _lazy_empty_containers()
+    _value_checks_once()
     return True
 
 
@@ -202,6 +211,53 @@ def _ref_plan(cls):
     return plan
 
 
+_orders: dict = {}
+
+
+def _order(cls):
+    """{name: position} of ``cls``'s properties in Bokeh's order (``properties``)."""
+    order = _orders.get(cls)
+    if order is None:
+        order = _orders[cls] = {name: k for k, name in enumerate(cls.properties(_with_props=True))}
+    return order
+
+
+def _value_checks_once():
+    """A data spec's check of whether a value is a fixed value (not a field name), made once
+    per property: Bokeh's ``DataSpec.to_serializable`` made it anew for every value it
+    serialised (``self.value_type.replace(String, Nothing())``, a new tree of property
+    objects each time: a fifth of serialising a session's document). The check it makes is
+    a property type, which holds no state; each data spec keeps its own, made by Bokeh's
+    code the first time it is needed, and the rest is Bokeh's method."""
+    from bokeh.core.property.dataspec import DataSpec
+    from bokeh.core.property.primitive import String
+    from bokeh.core.property.vectorization import Field, Value
+
+    if "DataSpec.to_serializable" in _originals:
+        return
+    from bokeh.core.property.nothing import Nothing
+
+    original = DataSpec.to_serializable
+
+    def to_serializable(self, obj, name, val):
+        check = self.__dict__.get("_rpam_fixed_value")
+        if check is None:
+            check = self._rpam_fixed_value = self.value_type.replace(String, Nothing())
+        try:
+            check.validate(val, False)
+            return Value(val)
+        except ValueError:
+            pass
+        if isinstance(val, str):
+            return Field(val)
+        return val
+
+    to_serializable.__wrapped__ = original
+    to_serializable.__doc__ = original.__doc__
+    _originals["DataSpec.to_serializable"] = original
+    DataSpec.to_serializable = to_serializable
+
+
 def _lazy_empty_containers():
     """Empty container defaults made when first read (see the module's docstring)."""
     from dataclasses import is_dataclass
@@ -246,10 +302,10 @@ def _lazy_empty_containers():
         themed_keys = set(themed_values) if themed_values is not None else set()
         selected |= themed_keys
         required = _plan(self.__class__, self)[2]
+        order = _order(self.__class__)
         result = {}
-        for key in self.properties(_with_props=True):
-            if key not in selected and key not in required:
-                continue
+        # Bokeh's order (that of ``properties``), over the selected and required keys only
+        for key in sorted((k for k in selected | required if k in order), key=order.__getitem__):
             descriptor = self.lookup(key)
             if not query_fn(descriptor):
                 continue
@@ -346,8 +402,13 @@ def uninstall():
         model_util.visit_immediate_value_references = _originals.pop("visit_immediate_value_references")
         model_util.visit_value_and_its_immediate_references = _originals.pop(
             "visit_value_and_its_immediate_references")
+    if "DataSpec.to_serializable" in _originals:
+        from bokeh.core.property.dataspec import DataSpec
+
+        DataSpec.to_serializable = _originals.pop("DataSpec.to_serializable")
     _plans.clear()
     _ref_plans.clear()
+    _orders.clear()
 
 
 def cached_values():
