@@ -775,6 +775,48 @@ def test_figures_copied_or_made_afresh_serialise_the_same_document():
         copies.copy_models(holder)
 
 
+def test_values_given_to_a_model_being_made_are_set_as_bokehs_setattr_sets_them(monkeypatch):
+    """defaults._plain: a plain property's value given when a model is made is set as
+    Bokeh's ``__set__`` sets it: the same values kept (one equal to the default left unset),
+    the same per-instance defaults, containers owned by the model (a later change of one
+    reaches the model's callbacks), and every other name through ``setattr`` (its errors
+    too)."""
+    from bokeh.models import ColumnDataSource, Div, Legend, LegendItem, MultiLine, Slider, TabPanel, Tabs
+
+    from rpam_explorer import defaults
+
+    defaults.cache_stable_defaults()
+    fast = defaults._plain
+
+    def made(cls, **kw):
+        return cls(**kw)
+
+    cases = [(Slider, dict(start=0, end=1, value=0.5, step=0.1, title="x", css_classes=["a"],
+                           margin=(5, 10), width=300, sizing_mode="fixed", visible=True)),
+             (Div, dict(text="<b>hi</b>", styles={"color": "red"}, tags=[], name=None)),
+             (Legend, dict(items=[LegendItem(label="a")], click_policy="hide", ncols=2)),
+             (MultiLine, dict(xs="xs", ys="ys", line_color="color", line_width=2, line_dash="dotted")),
+             (ColumnDataSource, dict(data={"x": [1, 2]}, name="src")),
+             (Tabs, dict(tabs=[TabPanel(child=Div(), title="t")], active=0))]
+    for cls, kw in cases:
+        monkeypatch.setattr(defaults, "_plain", lambda c: {})  # every value through setattr
+        bokehs = made(cls, **kw)
+        monkeypatch.setattr(defaults, "_plain", fast)
+        ours = made(cls, **kw)
+        assert set(ours._property_values) == set(bokehs._property_values), cls
+        assert set(ours._unstable_default_values) == set(bokehs._unstable_default_values), cls
+        assert _normal(ours.properties_with_values(include_defaults=False)) == \
+            _normal(bokehs.properties_with_values(include_defaults=False)), cls
+    assert "visible" not in made(Slider, visible=True)._property_values  # the default: not set
+    s = made(Slider, start=0, end=1, value=0.5, css_classes=["a"])
+    events = []
+    s.on_change("css_classes", lambda attr, old, new: events.append((list(old), list(new))))
+    s.css_classes.append("b")
+    assert events == [(["a"], ["a", "b"])]
+    with pytest.raises(AttributeError, match="unexpected attribute 'no_such'"):
+        Slider(no_such=1)
+
+
 def test_data_spec_values_serialise_as_bokehs_own():
     """defaults._value_checks_once: a data spec's value (a fixed value, a field name, a
     colour, a dict, a value with units) serialises as with Bokeh's own method, and the

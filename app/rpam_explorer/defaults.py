@@ -70,6 +70,12 @@ of whether the value is a fixed value rather than a field name: Bokeh made that 
 property type with no state, anew for every value (:func:`_value_checks_once`), a fifth of
 the time a session's document took to serialise (in-process, alternating: 10.7-11.5 against
 13.6-14.7 ms). Each data spec makes its check once, with Bokeh's code.
+
+A value given to a plain property when a model is made is set as Bokeh's descriptor sets
+it, but without the attribute lookups and the change notification, which at that point
+reach no one (:func:`_plain`): making Panel's ~115 models of a session 3 % faster, each
+model about a fifth (a microbenchmark of sliders, text and spinners: 198-225 against
+248-278 ms for 900).
 """
 
 from __future__ import annotations
@@ -222,6 +228,32 @@ def _order(cls):
     return order
 
 
+_plains: dict = {}
+
+
+def _plain(cls):
+    """{name: descriptor} of ``cls``'s properties whose descriptor is exactly Bokeh's
+    ``PropertyDescriptor``. A value given to such a property when its model is made is set
+    as Bokeh's ``__set__`` sets it (prepared, compared with the default, kept unless equal,
+    a container told its owner), without what that does for a model already made: the
+    ``HasProps.__setattr__`` lookups, the read-only check (a model being made may set a
+    read-only property), and the change notification, which reaches no one: a model being
+    made has no callback and no document (``PropertyCallbackManager.trigger``,
+    ``Model.trigger``). Every other descriptor (data specs, aliases, units, column data) and
+    every other name go through ``setattr`` as before."""
+    plain = _plains.get(cls)
+    if plain is None:
+        from bokeh.core.property.descriptors import PropertyDescriptor
+
+        plain = {}
+        for name in cls.properties(_with_props=True):
+            desc = cls.lookup(name)
+            if type(desc) is PropertyDescriptor:
+                plain[name] = desc
+        _plains[cls] = plain
+    return plain
+
+
 def _value_checks_once():
     """A data spec's check of whether a value is a fixed value (not a field name), made once
     per property: Bokeh's ``DataSpec.to_serializable`` made it anew for every value it
@@ -284,10 +316,25 @@ def _lazy_empty_containers():
         self._property_values = {}
         self._unstable_default_values = {}
         self._unstable_themed_values = {}
+        plain = _plain(self.__class__)
         for name, value in properties.items():
             if value is Undefined or value is Intrinsic:
                 continue
-            setattr(self, name, value)
+            desc = plain.get(name)
+            if desc is None:
+                setattr(self, name, value)
+                continue
+            # Bokeh's PropertyDescriptor.__set__ and _set for a model being made: nothing is
+            # set yet, and nothing is told (no callback, no document) (see _plain)
+            prop = desc.property
+            value = prop.prepare_value(self, name, value)
+            old = desc._get(self)
+            if prop.matches(value, old):
+                continue
+            if old is not value:
+                if isinstance(old, PropertyValueContainer):
+                    old._unregister_owner(self, desc)
+                desc._set_value(self, value)
         for name, desc in _plan(self.__class__, self)[0]:
             if name not in properties:
                 desc._get(self)  # this fills-in `_unstable_*_values`
@@ -409,6 +456,7 @@ def uninstall():
     _plans.clear()
     _ref_plans.clear()
     _orders.clear()
+    _plains.clear()
 
 
 def cached_values():

@@ -59,13 +59,16 @@ CHECKED_ON = (
             "HasProps.query_properties_with_values, bokeh.model.util.visit_immediate_value_references), "
             "and each walk reading every property that may hold a model through its descriptor "
             "(bokeh.model.util.visit_value_and_its_immediate_references), and a data spec's check "
-            "for a fixed value made anew for each value serialised (DataSpec.to_serializable)",
+            "for a fixed value made anew for each value serialised (DataSpec.to_serializable), "
+            "and each value given to a model being made set through the lookups and change "
+            "notification of a model already made (HasProps.__setattr__, PropertyDescriptor.__set__)",
             "rpam_explorer.defaults:cache_stable_defaults", "1.9.6", "3.9.2",
             ("tests/test_app.py::test_cached_bokeh_defaults_serialise_the_same_document",
              "tests/test_app.py::test_bokehs_theme_and_override_lookups_answer_as_bokehs_own",
              "tests/test_app.py::test_empty_container_defaults_made_when_read_serialise_and_walk_as_bokehs_own",
              "tests/test_app.py::test_a_walk_finds_the_models_bokehs_own_walk_finds_in_its_order",
-             "tests/test_app.py::test_data_spec_values_serialise_as_bokehs_own")),
+             "tests/test_app.py::test_data_spec_values_serialise_as_bokehs_own",
+             "tests/test_app.py::test_values_given_to_a_model_being_made_are_set_as_bokehs_setattr_sets_them")),
     Checked("the synced parameters of a Panel object listed anew for each of its parameters "
             "as its Bokeh model is made (panel.reactive.Syncable._init_params, _synced_params)",
             "rpam_explorer.synced:synced_params_once", "1.9.6", "3.9.2",
