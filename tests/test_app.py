@@ -691,6 +691,8 @@ def _mutables(obj):
         v = todo.pop()
         if v is Undefined or v is Intrinsic or v is Unspecified:  # Bokeh's singletons
             continue
+        if isinstance(v, np.ndarray) and not v.flags.writeable:  # read-only: immutable
+            continue
         if isinstance(v, (type(None), bool, int, float, complex, str, bytes, tuple, np.generic)) and not (
                 isinstance(v, tuple) and any(not isinstance(x, (int, float, str, type(None))) for x in v)):
             continue
@@ -716,7 +718,7 @@ def test_a_sessions_figures_are_a_copy_that_shares_nothing_mutable():
     from rpam_explorer.plots import Figures
 
     a, b = Figures.copied(), Figures.copied()
-    template = copies._TEMPLATES[Figures.__qualname__]
+    template = copies.template(Figures.__qualname__)
     assert type(a) is type(template) is Figures and a is not template
     ma, mb, mt = _mutables(a), _mutables(b), _mutables(template)
     assert len(ma) == len(mb) == len(mt) > 400
@@ -744,21 +746,60 @@ def test_a_sessions_figures_are_a_copy_that_shares_nothing_mutable():
     assert events == ["data"]
 
 
+def test_a_session_with_the_default_settings_starts_from_figures_showing_them():
+    """A session opened with the default settings gets figures copied from a template that
+    shows the process's shared solve of them (their sources' arrays, rpam's read-only
+    results, shared; nothing writable shared); its first plots() leaves them as they are,
+    every later change redraws them; a session opened with other settings draws its own."""
+    from rpam_explorer import copies, explorer
+    from rpam_explorer.plots import Figures
+
+    Explorer()  # the shared solve exists from here on
+    a, b = Explorer(), Explorer()
+    view = explorer._SHARED["defaults"]
+    key = (Figures.__qualname__, id(view), float(a._cursor_time()), a.state.x_axis)
+    template = copies.template(key)
+    assert template is not None and copies._TEMPLATES[key][1] is view
+    ma, mb, mt = _mutables(a.figures), _mutables(b.figures), _mutables(template)
+    assert not (set(ma) & set(mt)) and not (set(ma) & set(mb))
+    src, tsrc = a.figures.src_theta["double-shearing"], template.src_theta["double-shearing"]
+    assert len(src.data["xs"]) == 1 and src.data["xs"][0] is tsrc.data["xs"][0]  # read-only, shared
+    assert not src.data["xs"][0].flags.writeable
+    before = np.array(src.data["ys"][0], dtype=float)
+    a.state.phi = 30.0
+    after = np.array(a.figures.src_theta["double-shearing"].data["ys"][0], dtype=float)
+    assert not np.allclose(before[-5:], after[-5:], equal_nan=True)
+    np.testing.assert_array_equal(np.array(b.figures.src_theta["double-shearing"].data["ys"][0], dtype=float),
+                                  before)
+    assert np.array_equal(np.array(tsrc.data["ys"][0], dtype=float), before, equal_nan=True)
+    c = Explorer({"phi": ["25"]})  # drawn by its own first solve
+    assert c.state.phi == 25.0 and c.view is not view
+    np.testing.assert_array_equal(np.array(c.figures.src_theta["double-shearing"].data["ys"][0], dtype=float),
+                                  c.view.curves["double-shearing"][0].theta_T.filled(np.nan))
+
+
 def test_figures_copied_or_made_afresh_serialise_the_same_document():
-    """A session whose figures are copies (copies.py) has the same document, JSON model for
-    model, as one whose figures are made afresh; and what cannot be copied is refused."""
+    """A session whose figures are copies (copies.py), already showing the default
+    settings' shared solve, has the same document, JSON model for model, as one whose
+    figures are made afresh and one whose first solve draws them; and what cannot be copied
+    is refused."""
     from bokeh.document import Document
     from bokeh.models import ColumnDataSource, CustomJS, Slider
 
     from rpam_explorer import copies
 
-    copied = _document_json()
+    from rpam_explorer import explorer
+
+    _document_json()  # the default settings' solve, shared from here on (explorer._SHARED)
+    copied = _document_json()  # figures copied already showing it
     copies.ENABLED = False
     try:
-        fresh = _document_json()
+        fresh = _document_json()  # made afresh, then shown it
     finally:
         copies.ENABLED = True
-    assert copied == fresh
+    explorer._SHARED.clear()
+    drawn = _document_json()  # the solve made by the session and drawn by its first plots()
+    assert copied == fresh == drawn
     s = Slider(start=0, end=1, value=0.5)
     s.on_change("value", lambda attr, old, new: None)
     holder = type("Holder", (), {})()

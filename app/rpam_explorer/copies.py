@@ -10,13 +10,14 @@ the same models with the same values. Here the first session of a process makes 
 copy of it (:func:`copied`), made in about a tenth of the time: each model a new instance of
 its class with a new id, no document and no callback, holding copies of the template's
 property values (lists, dicts and Bokeh's containers copied, their owner the new model,
-arrays copied, the models they reach copied once each, so that what is shared between them
+writable arrays copied (read-only ones, rpam's results, shared as sessions made afresh share
+them), the models they reach copied once each, so that what is shared between them
 in the template is shared between them in the copy); the Python object holding them a new
 instance with its attributes copied the same way.
 
 Sessions stay isolated: a copy shares no model and no mutable value with the template or
 with another copy; what it shares is only immutable values (numbers, strings, None, tuples
-of these, enumerations and Bokeh's singletons). The template is refused if a model holds a
+of these, enumerations, Bokeh's singletons and read-only arrays). The template is refused if a model holds a
 Python callback, belongs to a document, or a value is one this module does not know how to
 copy (a callable, say): it must be made of property values only. tests/test_app.py checks
 that a session's document is the same JSON with copies as with figures made afresh, that a
@@ -43,7 +44,7 @@ ENABLED = True
 _TEMPLATES: dict = {}
 
 #: Values shared as they are: immutable.
-_SHARED_TYPES = (type(None), bool, int, float, complex, str, bytes, np.generic)
+_SHARED_TYPES = (type(None), bool, int, float, complex, str, bytes)
 #: What a model's instance dict holds besides property values (Bokeh 3.x's HasProps,
 #: HasDocumentRef, the callback managers and figure's GlyphAPI).
 _MODEL_STATE = frozenset({"_id", "_document", "_temp_document", "_callbacks", "_event_callbacks",
@@ -55,17 +56,25 @@ class NotCopyable(TypeError):
     """A template holds something this module does not copy."""
 
 
-def copied(key, make):
+def copied(key, make, keep=None):
     """A copy (:func:`copy_models`) of the object ``make()`` returns, made once per process
-    for ``key``; with :data:`ENABLED` false, ``make()`` itself."""
+    for ``key``; with :data:`ENABLED` false, ``make()`` itself. ``keep``: an object kept
+    alive with the template (one whose ``id`` is part of ``key``, so that the id cannot
+    name another object while the template is kept)."""
     if not ENABLED:
         return make()
-    template = _TEMPLATES.get(key)
-    if template is None:
+    entry = _TEMPLATES.get(key)
+    if entry is None:
         template = make()
         copy_models(template)  # refused here, before it is kept, if it cannot be copied
-        _TEMPLATES[key] = template
-    return copy_models(template)
+        entry = _TEMPLATES[key] = (template, keep)
+    return copy_models(entry[0])
+
+
+def template(key):
+    """The template kept for ``key`` (None if there is none yet; for tests)."""
+    entry = _TEMPLATES.get(key)
+    return None if entry is None else entry[0]
 
 
 def copy_models(obj):
@@ -81,6 +90,8 @@ def _copy(value, memo):
     t = type(value)
     if t in _SHARED_TYPES or value is Undefined or value is Intrinsic or value is Unspecified:
         return value
+    if isinstance(value, np.generic):  # numpy's scalars
+        return value
     key = id(value)
     if key in memo:
         return memo[key]
@@ -89,6 +100,8 @@ def _copy(value, memo):
     if isinstance(value, HasProps):
         raise NotCopyable(f"{value!r}: a HasProps that is not a Model")
     if isinstance(value, np.ndarray):
+        if not value.flags.writeable:  # read-only (rpam's results): shared, as a session
+            return value               # made afresh shares them
         new = value.copy()
     elif isinstance(value, dict):
         if t is defaultdict:

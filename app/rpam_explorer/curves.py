@@ -55,8 +55,11 @@ def preset_caption(p):
 class CurvesView(Steps):
     """The curves of one session, with its readouts and preset buttons."""
 
-    def _made(self, apply_preset, apply_settings=None):
-        self.figures = Figures.copied()
+    def _made(self, apply_preset, apply_settings=None, shown=None):
+        # shown: (view, t, x_axis) that the first plots() will show, if known: the figures
+        # are then copied already showing it, and that first plots() leaves them as they are
+        self.figures = Figures.copied(shown)
+        self._shown = shown
         yield
         self._presets = None
         self.tours = TourPanel(apply_settings, self._place_tour) if apply_settings is not None else None
@@ -102,8 +105,10 @@ class CurvesView(Steps):
     # --- updates ----------------------------------------------------------------------------
     def plots(self, view, t, x_axis):
         """New data for every figure and the cursor markers at time ``t`` [s]."""
-        self.figures.update(view, x_axis)
-        self.figures.update_cursor(view, t, x_axis)
+        shown, self._shown = self._shown, None
+        if shown is None or shown[0] is not view or (shown[1], shown[2]) != (t, x_axis):
+            self.figures.update(view, x_axis)
+            self.figures.update_cursor(view, t, x_axis)
         show = has_volume(view)
         if show and self.volume is None:
             self.volume = VolumeFigure()

@@ -67,7 +67,14 @@ class Explorer(Steps, pn.viewable.Viewer):
         self._tabs = None  # the layout, once built
         self._pending = None  # the scheduled text update, if any
         self._busy = False
-        self.curves = yield from CurvesView.in_steps(self.apply_preset, self.apply_settings)
+        if session_args is None and served():
+            session_args = pn.state.session_args
+        # a session that opens with the default settings is shown the process's solve of
+        # them (_explore): its figures are copied already showing it (plots.Figures.copied)
+        shown = _SHARED.get("defaults") if not session_args else None
+        if shown is not None:
+            shown = (shown, self._cursor_time(shown), self.state.x_axis)
+        self.curves = yield from CurvesView.in_steps(self.apply_preset, self.apply_settings, shown=shown)
         yield
         self.controls = yield from Controls.in_steps(self.state, self._csv_download)
         yield
@@ -79,8 +86,6 @@ class Explorer(Steps, pn.viewable.Viewer):
         self.data = None
         self._element_stale = False
         self._lazy_cols = {}
-        if session_args is None and served():
-            session_args = pn.state.session_args
         if session_args:
             self._load_query(session_args)
         else:
@@ -274,10 +279,12 @@ class Explorer(Steps, pn.viewable.Viewer):
             self.curves.arrange(self.state.layout)
             self._update_url()
 
-    def _cursor_time(self):
-        if self._view is None:
+    def _cursor_time(self, view=None):
+        """The time cursor's time [s] in ``view`` (default: the view shown)."""
+        view = self._view if view is None else view
+        if view is None:
             return 0.0
-        return self._view.params["t_end"] * self.state.cursor / CURSOR_STEPS
+        return view.params["t_end"] * self.state.cursor / CURSOR_STEPS
 
     def _on_cursor(self, *events):
         if self._view is not None:

@@ -299,9 +299,23 @@ class Figures(Steps):
     the same models in a tenth of the time of making them."""
 
     @classmethod
-    def copied(cls):
-        """New figures for a session: a copy of this process's (copies.copied)."""
-        return copies.copied(cls.__qualname__, cls)
+    def copied(cls, shown=None):
+        """New figures for a session: a copy of this process's (copies.copied). ``shown``:
+        ``(view, t, x_axis)``, figures already showing ``view`` (an rpam.Exploration kept for
+        the life of the process, such as the default settings' shared solve) with the time
+        cursor at ``t`` [s], as :meth:`update` and :meth:`update_cursor` make them; the
+        template of each such ``shown`` is made once."""
+        if shown is None:
+            return copies.copied(cls.__qualname__, cls)
+        view, t, x_axis = shown
+
+        def make():
+            figures = cls()
+            figures.update(view, x_axis)
+            figures.update_cursor(view, t, x_axis)
+            return figures
+
+        return copies.copied((cls.__qualname__, id(view), float(t), x_axis), make, keep=view)
 
     def _made(self):
         self._signatures = {}
