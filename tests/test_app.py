@@ -756,6 +756,7 @@ def test_a_session_with_the_default_settings_starts_from_figures_showing_them():
 
     Explorer()  # the shared solve exists from here on
     a, b = Explorer(), Explorer()
+    assert a.curves._shown is None  # the first solve is over: every later plots() draws
     view = explorer._SHARED["defaults"]
     key = (Figures.__qualname__, id(view), float(a._cursor_time()), a.state.x_axis)
     template = copies.template(key)

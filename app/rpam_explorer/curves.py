@@ -120,6 +120,10 @@ class CurvesView(Steps):
             self.volume.update(view)
             self._volume_row.visible = show and not self._present
 
+    def drawn(self):
+        """The first solve is over: every later plots() draws, whatever it is given."""
+        self._shown = None
+
     def cursor(self, view, t, x_axis):
         self.figures.update_cursor(view, t, x_axis)
         self.cursor_text(view, t)

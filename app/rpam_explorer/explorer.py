@@ -90,6 +90,7 @@ class Explorer(Steps, pn.viewable.Viewer):
             self._load_query(session_args)
         else:
             self._solve()
+        self.curves.drawn()  # (if the first solve failed, its figures keep what they show)
         self.state.param.watch(self._on_input, list(INPUTS))
         self.state.param.watch(self._on_display, ["x_axis"])
         self.state.param.watch(self._on_cursor, ["cursor"])
