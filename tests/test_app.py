@@ -730,7 +730,7 @@ def test_a_sessions_figures_are_a_copy_that_shares_nothing_mutable():
     assert a.theta.x_scale is a.dev.y_scale and a.theta.toolbar is not template.theta.toolbar
     a.src_theta["cosserat"].data = {"xs": [np.array([1.0, 2.0])], "ys": [np.array([3.0, 4.0])],
                                     "color": ["red"], "value": [1.0], "label": ["x"]}
-    a.src_E.data["x"] = [9.0]
+    a.src_E.data.update(x=[9.0], y=[8.0])  # the copy's own container, changed in place
     a.theta.title.text = "changed"
     a.theta.renderers.append(a.r_i["coaxial"])
     a.theta_legend.items.append(a.i_legend.items[0])
