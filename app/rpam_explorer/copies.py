@@ -66,8 +66,9 @@ def copied(key, make, keep=None):
     entry = _TEMPLATES.get(key)
     if entry is None:
         template = make()
-        copy_models(template)  # refused here, before it is kept, if it cannot be copied
-        entry = _TEMPLATES[key] = (template, keep)
+        first = copy_models(template)  # refused here, before it is kept, if it cannot be copied
+        _TEMPLATES[key] = (template, keep)
+        return first
     return copy_models(entry[0])
 
 

@@ -261,13 +261,12 @@ def _value_checks_once():
     objects each time: a fifth of serialising a session's document). The check it makes is
     a property type, which holds no state; each data spec keeps its own, made by Bokeh's
     code the first time it is needed, and the rest is Bokeh's method."""
-    from bokeh.core.property.dataspec import DataSpec
-    from bokeh.core.property.primitive import String
-    from bokeh.core.property.vectorization import Field, Value
-
     if "DataSpec.to_serializable" in _originals:
         return
+    from bokeh.core.property.dataspec import DataSpec
     from bokeh.core.property.nothing import Nothing
+    from bokeh.core.property.primitive import String
+    from bokeh.core.property.vectorization import Field, Value
 
     original = DataSpec.to_serializable
 

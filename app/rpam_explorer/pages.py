@@ -60,7 +60,6 @@ def keep_pages():
     setattr(server_html_page_for_session, _MARK, True)
     server_html_page_for_session.__wrapped__ = original
     server_html_page_for_session.__doc__ = original.__doc__
-    server_html_page_for_session.kept = kept
     server.server_html_page_for_session = server_html_page_for_session
     return True
 
