@@ -13,6 +13,7 @@ from bokeh.plotting import figure
 
 import rpam
 
+from . import panes
 from .plots import MODEL_ORDER
 from .workarounds import one_message
 
@@ -93,9 +94,9 @@ class CalibrationView:
         self.use_h = W.Button(label="Use this h in the explorer", width=300, disabled=True,
                               css_classes=["rpam-use-h"])
         self.use_h.on_click(lambda e: self.apply())
-        self.result = pn.pane.Markdown("", css_classes=["rpam-calibration"], margin=(0, 10))
-        self.message = pn.pane.Alert("", alert_type="danger", visible=False,
-                                     css_classes=["rpam-message", "rpam-msg-calibrate"])
+        self.result = panes.Markdown("", css_classes=["rpam-calibration"], margin=(0, 10))
+        self.message = panes.Alert("", alert_type="danger", visible=False,
+                                   css_classes=["rpam-message", "rpam-msg-calibrate"])
         self.calibration = None
         for w in [*self.widgets.values(), self.button, self.use_h]:
             one_message(w)
@@ -134,6 +135,6 @@ class CalibrationView:
 
     def panel(self):
         return pn.Row(
-            pn.Column(pn.pane.Markdown(INTRO, margin=(0, 10)), self.widgets["i_target"],
+            pn.Column(panes.Markdown(INTRO, margin=(0, 10)), self.widgets["i_target"],
                       self.widgets["cal_tol"], self.button, self.message, self.result, self.use_h),
-            pn.pane.Bokeh(self.chart.fig))
+            panes.Bokeh(self.chart.fig))

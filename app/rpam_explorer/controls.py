@@ -14,6 +14,7 @@ import math
 
 import panel as pn
 
+from . import panes
 from .flow_controls import FLOW_CONTROLS, FlowControls
 from .messages import Messages, message_pane
 from .state import CONTROLS, CURSOR_STEPS
@@ -41,7 +42,7 @@ MORE_LABEL = "More: duration, integration, curve family, readout window"
 def heading(text):
     """A heading of the sidebar (static HTML: Panel's Markdown pane renders its text for
     each session, about half a millisecond each)."""
-    return pn.pane.HTML(f"<h3>{text}</h3>", margin=(5, 10, 0, 10))
+    return panes.HTML(f"<h3>{text}</h3>", margin=(5, 10, 0, 10))
 
 
 def pi_multiple(value, places=4):
@@ -112,7 +113,7 @@ class Controls(Steps):
         # the flow selector; its parameter boxes are built when another flow is first chosen
         self.flow = FlowControls(state, w, self.messages, sl)
         # "= 0.04π" under A and omega where the value is such a multiple (pi_multiple)
-        self.pi_text = {name: pn.pane.HTML("", css_classes=[f"rpam-pi-{name}"], margin=(0, 10))
+        self.pi_text = {name: panes.HTML("", css_classes=[f"rpam-pi-{name}"], margin=(0, 10))
                         for name in ("A", "omega")}
         self.show_pi(state)
         state.param.watch(lambda e: self.show_pi(state), ["flow"])  # the π multiples are the field's

@@ -14,6 +14,7 @@ import panel as pn
 
 import rpam
 
+from . import panes
 from .controls import TOP_MESSAGES
 from .plots import Figures, family_text
 from .steps import Steps
@@ -66,14 +67,14 @@ class CurvesView(Steps):
         self.volume = None  # the eps_v plot, built the first time a view has chi > 0
         self._volume_row = None  # its row, then (after the curves' rows)
         self._main = None  # the main column, once laid out
-        self.notes = pn.pane.Alert("", alert_type="warning", visible=False, margin=(0, 10),
-                                   css_classes=["rpam-notes"])
+        self.notes = panes.Alert("", alert_type="warning", visible=False, margin=(0, 10),
+                                 css_classes=["rpam-notes"])
         # the text is HTML we write (escaped), not Markdown: rendering Markdown is ~1 ms of
         # each change on the server, and half of one of each session's opening per pane
-        self.caption = pn.pane.HTML("", css_classes=["rpam-caption"], margin=(0, 10))
+        self.caption = panes.HTML("", css_classes=["rpam-caption"], margin=(0, 10))
         # the averaged i of every curve, then what was solved (one pane: :meth:`text`)
-        self.readout = pn.pane.HTML("", css_classes=["rpam-readout"], margin=(0, 10), width=420)
-        self.cursor_readout = pn.pane.HTML("", css_classes=["rpam-cursor"], margin=(0, 10))
+        self.readout = panes.HTML("", css_classes=["rpam-readout"], margin=(0, 10), width=420)
+        self.cursor_readout = panes.HTML("", css_classes=["rpam-cursor"], margin=(0, 10))
         self._present = False
         # the presets: one group of buttons (one Bokeh model, not seven), the one pressed
         # showing the preset the settings are, until a setting is changed (:meth:`show_preset`)
@@ -112,7 +113,7 @@ class CurvesView(Steps):
         show = has_volume(view)
         if show and self.volume is None:
             self.volume = VolumeFigure()
-            self._volume_row = pn.Row(pn.pane.Bokeh(self.volume.fig, sizing_mode="stretch_width"),
+            self._volume_row = pn.Row(panes.Bokeh(self.volume.fig, sizing_mode="stretch_width"),
                                       sizing_mode="stretch_width", visible=False)
             if self._main is not None:
                 self._main.append(self._volume_row)
@@ -171,9 +172,9 @@ class CurvesView(Steps):
         w, m = controls.widgets, controls.messages
         f = self.figures
         self._sidebar = sidebar
-        self._title = pn.pane.HTML("<h2>RPAM explorer — Jiang &amp; Harris, double-shearing type models</h2>",
-                                   margin=(0, 10))
-        self._panes = {name: pn.pane.Bokeh(fig, sizing_mode="stretch_width")
+        self._title = panes.HTML("<h2>RPAM explorer — Jiang &amp; Harris, double-shearing type models</h2>",
+                                 margin=(0, 10))
+        self._panes = {name: panes.Bokeh(fig, sizing_mode="stretch_width")
                        for name, fig in (("strain", f.strain), ("theta", f.theta), ("dev", f.dev))}
         self._rows = (pn.Row(sizing_mode="stretch_width"), pn.Row(sizing_mode="stretch_width"))
         self.show_controls = pn.widgets.Toggle(label="Controls", value=True, width=90,
@@ -183,7 +184,7 @@ class CurvesView(Steps):
         presets = pn.Column(
             # a Row that wraps (Panel's FlexBox is a ReactiveHTML: a template compiled and
             # its stylesheets for every session, 4 % of a session's build in-process)
-            pn.Row(pn.pane.HTML("<b>Presets — the paper's figures:</b>", margin=(0, 10)),
+            pn.Row(panes.HTML("<b>Presets — the paper's figures:</b>", margin=(0, 10)),
                    self.presets, *([self.tours.button] if self.tours else []),
                    w["layout"], self.show_controls,
                    styles={"flex-wrap": "wrap", "align-items": "center"}, sizing_mode="stretch_width"),

@@ -25,6 +25,7 @@ from panel.io import hold
 
 import rpam
 
+from . import panes
 from .flow_controls import safe_name
 from .plots import MODEL_ORDER
 from .state import FLOW_LABELS, FLOW_SETTINGS, flow_settings
@@ -147,15 +148,15 @@ class DataView:
         W, p, sl = pn.widgets, self.settings.param, dict(width=320)
         mb = UPLOAD_MAX_BYTES / 1e6
         self.dropper = csv_dropper("rpam-data-upload", lambda name, data: self.receive(name, data), **sl)
-        self.note = pn.pane.HTML(
+        self.note = panes.HTML(
             "<p>CSV with <code>t_s</code> [s] and <code>theta_T_deg</code> or <code>i_deg</code> [°], "
             "optionally <code>sigma_deg</code> [°] (each point's uncertainty); other columns are "
             "ignored, so an <code>rpam solve</code> output with noise added is a measured series. "
             "The loading is the file's rpam metadata, else the explorer's flow settings. "
             f"At most {mb:g} MB here.</p>", css_classes=["rpam-data-note"], margin=(0, 10), width=340)
-        self.info = pn.pane.HTML("<p>No data loaded.</p>", css_classes=["rpam-data-info"], margin=(0, 10))
-        self.message = pn.pane.Alert("", alert_type="danger", visible=False, margin=(0, 10),
-                                     css_classes=["rpam-message", "rpam-msg-data"])
+        self.info = panes.HTML("<p>No data loaded.</p>", css_classes=["rpam-data-info"], margin=(0, 10))
+        self.message = panes.Alert("", alert_type="danger", visible=False, margin=(0, 10),
+                                   css_classes=["rpam-message", "rpam-msg-data"])
         self.widgets = {
             "model": W.Select.from_param(p.model, css_classes=["rpam-fit-model"], **sl),
             "free": W.CheckBoxGroup.from_param(p.free, inline=True, css_classes=["rpam-fit-free"]),
@@ -174,9 +175,9 @@ class DataView:
         self.download = W.FileDownload(callback=self._csv_download, filename="rpam-fit.csv",
                                        label="Download the fit (CSV: data, fit, residuals)", width=320,
                                        disabled=True, css_classes=["rpam-fit-download"])
-        self.fit_text = pn.pane.HTML("", css_classes=["rpam-fit-result"], margin=(0, 10))
-        self.applied = pn.pane.HTML("", css_classes=["rpam-fit-applied"], margin=(0, 10))
-        self.ranking = pn.pane.HTML("", css_classes=["rpam-ranking-table"], margin=(0, 10))
+        self.fit_text = panes.HTML("", css_classes=["rpam-fit-result"], margin=(0, 10))
+        self.applied = panes.HTML("", css_classes=["rpam-fit-applied"], margin=(0, 10))
+        self.ranking = panes.HTML("", css_classes=["rpam-ranking-table"], margin=(0, 10))
         for w in [*self.widgets.values(), self.fit_button, self.use, self.compare_button]:
             one_message(w)
 
@@ -331,11 +332,11 @@ class DataView:
 
     def panel(self):
         w = self.widgets
-        left = pn.Column(pn.pane.Markdown(INTRO, margin=(0, 10), width=340), self.note, self.dropper,
+        left = pn.Column(panes.Markdown(INTRO, margin=(0, 10), width=340), self.note, self.dropper,
                          self.message, self.info, width=360)
-        fit = pn.Column(pn.pane.Markdown("### Fit", margin=(0, 10)), w["model"], w["free"], self.fit_button,
+        fit = pn.Column(panes.Markdown("### Fit", margin=(0, 10)), w["model"], w["free"], self.fit_button,
                         self.fit_text, self.use, self.applied, self.download, width=460)
-        ranking = pn.Column(pn.pane.Markdown("### Compare models", margin=(0, 10)), w["compare_models"],
+        ranking = pn.Column(panes.Markdown("### Compare models", margin=(0, 10)), w["compare_models"],
                             self.compare_button, self.ranking, sizing_mode="stretch_width")
         return pn.Row(left, fit, ranking, sizing_mode="stretch_width")
 

@@ -26,6 +26,7 @@ from bokeh.plotting import figure
 import rpam
 from rpam._element import axis_segments
 
+from . import panes
 from .gif import GifMaker
 from .plots import COLOURS, MODEL_ORDER
 from .state import CURSOR_STEPS
@@ -313,8 +314,8 @@ class ElementView(param.Parameterized):
         self.pick_widget = pn.widgets.Select.from_param(
             self.param.pick, width=300, css_classes=["rpam-element-pick"])
         self.pick_widget.options = {rpam.MODELS[m].title: m for m in CROSS_MODELS}
-        self.note = pn.pane.HTML("", css_classes=["rpam-element-note"], margin=(0, 10))
-        self.key = pn.pane.HTML("", css_classes=["rpam-element-key"], margin=(0, 10))
+        self.note = panes.HTML("", css_classes=["rpam-element-note"], margin=(0, 10))
+        self.key = panes.HTML("", css_classes=["rpam-element-key"], margin=(0, 10))
         self._view = None
         self._frames = None
         self._layout = None
@@ -404,10 +405,10 @@ class ElementView(param.Parameterized):
         if self._layout is None:
             f = self.figures
             self._layout = pn.Column(
-                pn.pane.Markdown(INTRO, margin=(0, 10)),
-                pn.Row(self.pick_widget, pn.pane.Bokeh(f.layout())),
+                panes.Markdown(INTRO, margin=(0, 10)),
+                pn.Row(self.pick_widget, panes.Bokeh(f.layout())),
                 self.key, self.note, self.gif.panel(),
-                pn.Row(pn.pane.Bokeh(f.element), pn.Column(pn.pane.Bokeh(f.stress), pn.pane.Bokeh(f.rate))),
+                pn.Row(panes.Bokeh(f.element), pn.Column(panes.Bokeh(f.stress), panes.Bokeh(f.rate))),
                 sizing_mode="stretch_width")
         return self._layout
 

@@ -21,6 +21,7 @@ import tempfile
 
 import panel as pn
 
+from . import panes
 from .messages import message_pane
 from .state import FLOW_SETTINGS
 from .uploads import UPLOAD_MAX_BYTES, csv_dropper
@@ -74,12 +75,12 @@ class FlowControls:
         w["shape"] = W.RadioButtonGroup.from_param(p.shape, css_classes=["rpam-shape"], **sl)
         mb = UPLOAD_MAX_BYTES / 1e6
         self.dropper = csv_dropper("rpam-upload", lambda name, data: self.receive(name, data), **sl)
-        self.upload_note = pn.pane.HTML(
+        self.upload_note = panes.HTML(
             f"<p>CSV of L(t): <code>t_s,L11_per_s,L12_per_s,L21_per_s,L22_per_s</code> [s, 1/s], "
             f"t from 0 increasing, piecewise linear between rows; at most {mb:g} MB here "
             f"(<code>rpam solve --flow table</code> takes 50 MB).</p>",
             css_classes=["rpam-upload-note"], margin=(0, 10), width=sl.get("width", 300))
-        self.file_text = pn.pane.HTML("", css_classes=["rpam-flow-file"], margin=(0, 10))
+        self.file_text = panes.HTML("", css_classes=["rpam-flow-file"], margin=(0, 10))
         for c in FLOW_CONTROLS:
             self._messages[c] = message_pane(c)
         for name in FLOW_WIDGETS:

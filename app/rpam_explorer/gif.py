@@ -26,6 +26,8 @@ from pathlib import Path
 
 import panel as pn
 
+from . import panes
+
 log = logging.getLogger(__name__)
 
 #: Caps of a GIF made in the explorer (the CLI allows more).
@@ -111,7 +113,7 @@ class GifMaker:
                                         css_classes=["rpam-gif-make"])
         self.progress = pn.indicators.Progress(value=0, max=MAX_FRAMES, width=200, visible=False,
                                                css_classes=["rpam-gif-progress"])
-        self.status = pn.pane.HTML("", css_classes=["rpam-gif-status"], margin=(0, 10))
+        self.status = panes.HTML("", css_classes=["rpam-gif-status"], margin=(0, 10))
         self.download = pn.widgets.FileDownload(callback=self._file, filename="rpam-element.gif",
                                                 label="Download GIF", disabled=True, width=160,
                                                 css_classes=["rpam-gif-download"])

@@ -14,6 +14,7 @@ from bokeh.plotting import figure
 
 import rpam
 
+from . import panes
 from .plots import COLOURS
 
 RATE_MODELS = ("double-shearing", "revised-double-shearing")
@@ -109,7 +110,7 @@ class LockMapView:
     def __init__(self, state):
         self.state = state
         self.figure = LockFigure()
-        self.text = pn.pane.Markdown("", css_classes=["rpam-lock-text"], margin=(0, 10))
+        self.text = panes.Markdown("", css_classes=["rpam-lock-text"], margin=(0, 10))
         self.update()
 
     def update(self):
@@ -120,6 +121,6 @@ class LockMapView:
         self.text.object = lock_text(pts)
 
     def panel(self):
-        return pn.Column(pn.pane.Markdown(INTRO, margin=(0, 10)),
-                         pn.pane.Bokeh(self.figure.fig, sizing_mode="stretch_width"), self.text,
+        return pn.Column(panes.Markdown(INTRO, margin=(0, 10)),
+                         panes.Bokeh(self.figure.fig, sizing_mode="stretch_width"), self.text,
                          sizing_mode="stretch_width")

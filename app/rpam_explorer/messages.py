@@ -7,13 +7,13 @@ pane is made, and placed after its control, only when it is first needed.
 
 from __future__ import annotations
 
-import panel as pn
+from . import panes
 
 
 def message_pane(c):
     """The message pane of control ``c`` (hidden while it has no text)."""
-    return pn.pane.Alert("", alert_type="danger", visible=False, margin=(0, 10),
-                         css_classes=["rpam-message", f"rpam-msg-{c}"])
+    return panes.Alert("", alert_type="danger", visible=False, margin=(0, 10),
+                       css_classes=["rpam-message", f"rpam-msg-{c}"])
 
 
 class Messages(dict):

@@ -13,6 +13,7 @@ import panel as pn
 
 import rpam
 
+from . import panes
 from .plots import MODEL_ORDER
 from .workarounds import one_message, served
 
@@ -95,8 +96,8 @@ class TourPanel:
         self.next.on_click(lambda e: self.go(self.k + 1))
         for w in (self.pick, self.back, self.next):
             one_message(w)
-        self.text = pn.pane.HTML("", css_classes=["rpam-tour-text"], margin=(0, 10),
-                                 sizing_mode="stretch_width")
+        self.text = panes.HTML("", css_classes=["rpam-tour-text"], margin=(0, 10),
+                               sizing_mode="stretch_width")
         self.area = pn.Column(pn.Row(self.pick, self.back, self.next), self.text,
                               sizing_mode="stretch_width", css_classes=["rpam-tour"])
         self._place(self.area)

@@ -10,11 +10,12 @@ per-process fixes are elsewhere, one module each: TCP_NODELAY on the websocket (
 quiet closed connections (closed.py), Bokeh's property defaults computed once (defaults.py),
 Panel's synced parameters read once per model made (synced.py), Panel's design modifiers
 worked out once per component class (modifiers.py), a session's figures copied from one set
-made per process (copies.py), the kept session's page rendered once (pages.py), Bokeh's
-property checks off while a session is built in steps, its conversions kept (unvalidated.py),
-the stylesheets served locally (offline.py), Bokeh's unchanged inline-style rewrites skipped
-in the browser (browser.py), sessions built in turns (turns.py), Panel's /components route
-guarded (serving.py).
+made per process (copies.py), the kept session's page rendered once (pages.py), panes whose
+wrapping layout is made when first asked for (panes.py), Bokeh's property checks off while a
+session is built in steps, its conversions kept (unvalidated.py), the stylesheets served
+locally (offline.py), Bokeh's unchanged inline-style rewrites skipped in the browser
+(browser.py), sessions built in turns (turns.py), Panel's /components route guarded
+(serving.py).
 """
 
 from __future__ import annotations
@@ -132,6 +133,11 @@ CHECKED_ON = (
             ("tests/test_app_serve.py::test_pages_of_the_kept_session_are_rendered_once_each_with_its_own_token",
              "tests/test_app_serve.py::test_served_pages_differ_only_in_their_token_and_element_ids",
              "tests/test_app_serve.py::test_each_page_gets_a_session_of_its_own_built_from_its_link")),
+    Checked("every pane making its wrapping layout when made and copying its size parameters to it "
+            "(panel PaneBase.__init__: default_layout, PaneBase._sync_layoutable, PaneBase.layout)",
+            "rpam_explorer.panes:LayoutWhenAsked", "1.9.6", "3.9.2",
+            ("tests/test_app.py::test_panes_make_their_layout_when_first_asked_with_panels_parameters",
+             "tests/test_app.py::test_a_sessions_panes_make_no_layout_and_the_document_is_panels")),
     Checked("a layout's Bokeh models made in one get_root, or with a walk of the document per "
             "change (bokeh DocumentModelManager._push_freeze, panel Panel._batch_update, "
             "Viewable._preprocess)",
