@@ -137,4 +137,4 @@ class CalibrationView:
         return pn.Row(
             pn.Column(panes.Markdown(INTRO, margin=(0, 10)), self.widgets["i_target"],
                       self.widgets["cal_tol"], self.button, self.message, self.result, self.use_h),
-            panes.Bokeh(self.chart.fig))
+            panes.Figure(self.chart.fig))

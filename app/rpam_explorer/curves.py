@@ -113,7 +113,7 @@ class CurvesView(Steps):
         show = has_volume(view)
         if show and self.volume is None:
             self.volume = VolumeFigure()
-            self._volume_row = pn.Row(panes.Bokeh(self.volume.fig, sizing_mode="stretch_width"),
+            self._volume_row = pn.Row(panes.Figure(self.volume.fig, sizing_mode="stretch_width"),
                                       sizing_mode="stretch_width", visible=False)
             if self._main is not None:
                 self._main.append(self._volume_row)
@@ -174,7 +174,7 @@ class CurvesView(Steps):
         self._sidebar = sidebar
         self._title = panes.HTML("<h2>RPAM explorer — Jiang &amp; Harris, double-shearing type models</h2>",
                                  margin=(0, 10))
-        self._panes = {name: panes.Bokeh(fig, sizing_mode="stretch_width")
+        self._panes = {name: panes.Figure(fig, sizing_mode="stretch_width")
                        for name, fig in (("strain", f.strain), ("theta", f.theta), ("dev", f.dev))}
         self._rows = (pn.Row(sizing_mode="stretch_width"), pn.Row(sizing_mode="stretch_width"))
         self.show_controls = pn.widgets.Toggle(label="Controls", value=True, width=90,

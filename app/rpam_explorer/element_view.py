@@ -406,9 +406,9 @@ class ElementView(param.Parameterized):
             f = self.figures
             self._layout = pn.Column(
                 panes.Markdown(INTRO, margin=(0, 10)),
-                pn.Row(self.pick_widget, panes.Bokeh(f.layout())),
+                pn.Row(self.pick_widget, panes.Figure(f.layout())),
                 self.key, self.note, self.gif.panel(),
-                pn.Row(panes.Bokeh(f.element), pn.Column(panes.Bokeh(f.stress), panes.Bokeh(f.rate))),
+                pn.Row(panes.Figure(f.element), pn.Column(panes.Figure(f.stress), panes.Figure(f.rate))),
                 sizing_mode="stretch_width")
         return self._layout
 

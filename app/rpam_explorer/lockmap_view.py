@@ -122,5 +122,5 @@ class LockMapView:
 
     def panel(self):
         return pn.Column(panes.Markdown(INTRO, margin=(0, 10)),
-                         panes.Bokeh(self.figure.fig, sizing_mode="stretch_width"), self.text,
+                         panes.Figure(self.figure.fig, sizing_mode="stretch_width"), self.text,
                          sizing_mode="stretch_width")

@@ -138,6 +138,11 @@ CHECKED_ON = (
             "rpam_explorer.panes:LayoutWhenAsked", "1.9.6", "3.9.2",
             ("tests/test_app.py::test_panes_make_their_layout_when_first_asked_with_panels_parameters",
              "tests/test_app.py::test_a_sessions_panes_make_no_layout_and_the_document_is_panels")),
+    Checked("the Bokeh pane walking every model of its figure for the figure's id in CustomJS code "
+            "(panel Bokeh._get_model), skipped for the explorer's figures, whose callbacks name no model",
+            "rpam_explorer.panes:Figure", "1.9.6", "3.9.2",
+            ("tests/test_app.py::test_every_figure_of_every_view_is_shown_by_a_pane_whose_callbacks_name_no_model",
+             "tests/test_app.py::test_a_sessions_panes_make_no_layout_and_the_document_is_panels")),
     Checked("a layout's Bokeh models made in one get_root, or with a walk of the document per "
             "change (bokeh DocumentModelManager._push_freeze, panel Panel._batch_update, "
             "Viewable._preprocess)",
