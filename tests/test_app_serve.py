@@ -539,6 +539,45 @@ def test_a_slider_change_reaches_the_page_as_one_message_with_its_text_box(serve
         assert any(e.get("attr") == "search" for e in patches[1])  # the link, with the readouts
 
 
+@pytest.mark.server
+def test_a_sessions_readouts_come_with_its_document_not_after_it(server):
+    """The first solve's text (the readouts, the cursor's, the notes) is in the document a
+    page pulls, not sent in a message of its own TEXT_DELAY_MS later as the text of a
+    change is (explorer._later)."""
+    import asyncio
+
+    wsclient = _wsclient()
+
+    async def run():
+        s = wsclient.Session(server.url, timeout=30.0)
+        status, _, body = raw_get(server.port, "/", timeout=120)
+        assert status == 200
+        doc = await s.connect(body.decode())
+        later = []
+        try:
+            while True:
+                try:
+                    header, content = await asyncio.wait_for(s._read(), 0.8)
+                except asyncio.TimeoutError:
+                    break
+                if header["msgtype"] == "PATCH-DOC":
+                    later += json.loads(content)["events"]
+        finally:
+            await s.close()
+        return doc, later
+
+    doc, later = _run_in_thread(run, 120)
+    texts = {}
+    for d in wsclient._walk(doc):
+        a = d.get("attributes", {}) if d.get("type") == "object" else {}
+        for c in ("rpam-readout", "rpam-cursor"):
+            if c in (a.get("css_classes") or []):
+                texts[c] = a.get("text", "")
+    assert "Averaged i over" in texts["rpam-readout"], texts
+    assert "θ_D = 45" in texts["rpam-cursor"], texts
+    assert [e for e in later if e.get("attr") == "text"] == [], later
+
+
 def _token_session_id(html):
     """The session id inside the page's token (a JWT; its payload is base64 JSON)."""
     import base64

@@ -188,9 +188,11 @@ class Explorer(Steps, pn.viewable.Viewer):
 
     def _later(self, fn):
         """Run ``fn`` once the settings have been still for TEXT_DELAY_MS (at once when not
-        served). Re-laying out the page's text costs the browser tens of ms per change, so
-        while a slider moves only the plots follow it; the text catches up when it stops."""
-        doc = pn.state.curdoc if served() else None
+        served, and while the session is being built: nothing is shown yet, and the text then
+        goes out with the document instead of in a message of its own after it). Re-laying
+        out the page's text costs the browser tens of ms per change, so while a slider moves
+        only the plots follow it; the text catches up when it stops."""
+        doc = pn.state.curdoc if served() and self._tabs is not None else None
         if doc is None:
             fn()
             return
