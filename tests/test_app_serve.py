@@ -493,6 +493,19 @@ def _wsclient():
     return mod
 
 
+async def _until_quiet(s, quiet_s):
+    """Every message session ``s`` receives until none comes for ``quiet_s`` seconds:
+    [(header, content)]."""
+    import asyncio
+
+    out = []
+    while True:
+        try:
+            out.append(await asyncio.wait_for(s._read(), quiet_s))
+        except asyncio.TimeoutError:
+            return out
+
+
 @pytest.mark.server
 def test_a_slider_change_reaches_the_page_as_one_message_with_its_text_box(server):
     """A φ slider change sent over the Bokeh protocol, as the page sends it: the server's
@@ -507,23 +520,13 @@ def test_a_slider_change_reaches_the_page_as_one_message_with_its_text_box(serve
         await s.open()
         try:
             await asyncio.sleep(0.5)
-            while True:  # what the page's opening sends is not this test's
-                try:
-                    await asyncio.wait_for(s._read(), 0.3)
-                except asyncio.TimeoutError:
-                    break
+            await _until_quiet(s, 0.3)  # what the page's opening sends is not this test's
             out = []
             for phi in (21.25, 33.5, 40.75):
                 await s._send("PATCH-DOC", {"events": [
                     {"kind": "ModelChanged", "model": {"id": s.slider}, "attr": "value", "new": phi}]})
-                patches = []
-                while True:
-                    try:
-                        header, content = await asyncio.wait_for(s._read(), 0.6)
-                    except asyncio.TimeoutError:
-                        break
-                    if header["msgtype"] == "PATCH-DOC":
-                        patches.append(json.loads(content)["events"])
+                patches = [json.loads(content)["events"] for header, content in await _until_quiet(s, 0.6)
+                           if header["msgtype"] == "PATCH-DOC"]
                 out.append((phi, patches))
             return out
         finally:
@@ -544,8 +547,6 @@ def test_a_sessions_readouts_come_with_its_document_not_after_it(server):
     """The first solve's text (the readouts, the cursor's, the notes) is in the document a
     page pulls, not sent in a message of its own TEXT_DELAY_MS later as the text of a
     change is (explorer._later)."""
-    import asyncio
-
     wsclient = _wsclient()
 
     async def run():
@@ -553,15 +554,9 @@ def test_a_sessions_readouts_come_with_its_document_not_after_it(server):
         status, _, body = raw_get(server.port, "/", timeout=120)
         assert status == 200
         doc = await s.connect(body.decode())
-        later = []
         try:
-            while True:
-                try:
-                    header, content = await asyncio.wait_for(s._read(), 0.8)
-                except asyncio.TimeoutError:
-                    break
-                if header["msgtype"] == "PATCH-DOC":
-                    later += json.loads(content)["events"]
+            later = [e for header, content in await _until_quiet(s, 0.8) if header["msgtype"] == "PATCH-DOC"
+                     for e in json.loads(content)["events"]]
         finally:
             await s.close()
         return doc, later
@@ -613,11 +608,7 @@ def test_each_page_gets_a_session_of_its_own_built_from_its_link(server):
         try:
             await asyncio.sleep(0.5)
             for s in sessions:  # what the pages' opening sends is not this test's
-                while True:
-                    try:
-                        await asyncio.wait_for(s._read(), 0.3)
-                    except asyncio.TimeoutError:
-                        break
+                await _until_quiet(s, 0.3)
             changed = await sessions[0].change(27.25)
             others = []
             for s in sessions[1:]:
