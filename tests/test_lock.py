@@ -25,7 +25,7 @@ from rpam_explorer.workarounds import CHECKED_ON  # noqa: E402
 
 #: The modules whose workarounds CHECKED_ON must cover.
 WORKAROUND_MODULES = ("workarounds", "defaults", "synced", "modifiers", "unvalidated", "offline", "closed",
-                      "nodelay", "browser", "turns", "copies", "pages", "panes")
+                      "nodelay", "browser", "turns", "copies", "pages", "panes", "hoisted")
 
 
 def pins(path=None):

@@ -188,12 +188,13 @@ def process_hooks():
     container defaults made when first read (defaults.py), Panel's synced parameters read
     once per model made (synced.py), Panel's design modifiers worked out once per
     component class (modifiers.py), the sessions built one at a time after the work already
-    waiting (turns.py), the page of the kept session rendered once (pages.py), and the
-    /components guard.
+    waiting (turns.py), the page of the kept session rendered once (pages.py), four of
+    Bokeh's and Panel's per-call imports made once (hoisted.py), and the /components guard.
     Applied by :func:`main` and again by :func:`session`, so that ``panel serve app/app.py``
     gets them too."""
     from .closed import quiet_closed_connections, tolerate_detached_sessions
     from .defaults import cache_stable_defaults
+    from .hoisted import hoist_imports
     from .modifiers import modifiers_once_per_class
     from .nodelay import apply_nodelay
     from .pages import keep_pages
@@ -206,6 +207,7 @@ def process_hooks():
     modifiers_once_per_class()
     build_in_turns()
     keep_pages()
+    hoist_imports()
     quiet_closed_connections()
     tolerate_detached_sessions()
     guard_component_route()

@@ -11,11 +11,11 @@ quiet closed connections (closed.py), Bokeh's property defaults computed once (d
 Panel's synced parameters read once per model made (synced.py), Panel's design modifiers
 worked out once per component class (modifiers.py), a session's figures copied from one set
 made per process (copies.py), the kept session's page rendered once (pages.py), panes whose
-wrapping layout is made when first asked for (panes.py), Bokeh's property checks off while a
-session is built in steps, its conversions kept (unvalidated.py), the stylesheets served
-locally (offline.py), Bokeh's unchanged inline-style rewrites skipped in the browser
-(browser.py), sessions built in turns (turns.py), Panel's /components route guarded
-(serving.py).
+wrapping layout is made when first asked for (panes.py), four per-call imports of Bokeh and
+Panel made once (hoisted.py), Bokeh's property checks off while a session is built in steps,
+its conversions kept (unvalidated.py), the stylesheets served locally (offline.py), Bokeh's
+unchanged inline-style rewrites skipped in the browser (browser.py), sessions built in turns
+(turns.py), Panel's /components route guarded (serving.py).
 """
 
 from __future__ import annotations
@@ -143,6 +143,11 @@ CHECKED_ON = (
             "rpam_explorer.panes:Figure", "1.9.6", "3.9.2",
             ("tests/test_app.py::test_every_figure_of_every_view_is_shown_by_a_pane_whose_callbacks_name_no_model",
              "tests/test_app.py::test_a_sessions_panes_make_no_layout_and_the_document_is_panels")),
+    Checked("four functions importing a name on every call (bokeh Property.prepare_value, make_id, "
+            "is_DataModel; panel _config.__getattribute__)",
+            "rpam_explorer.hoisted:hoist_imports", "1.9.6", "3.9.2",
+            ("tests/test_app.py::test_hoisted_imports_give_what_the_libraries_own_functions_give",
+             "tests/test_app.py::test_a_session_built_with_the_imports_hoisted_is_the_same_document")),
     Checked("a layout's Bokeh models made in one get_root, or with a walk of the document per "
             "change (bokeh DocumentModelManager._push_freeze, panel Panel._batch_update, "
             "Viewable._preprocess)",
