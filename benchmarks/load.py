@@ -136,6 +136,20 @@ def server_errors(lines):
     return out
 
 
+def reap_wait_s():
+    """How long after its last session closed the server has reaped them all and collected
+    what they left (the serve settings): a session is reaped at most CHECK_UNUSED_MS +
+    UNUSED_LIFETIME_MS after it closed, and the gc policy's full collection runs
+    COLLECT_DELAY_S after a reap (gcpolicy.py). Reading the RSS before that collection
+    counts the garbage of the last sessions reaped (seen: +40 MB in one reading, gone in
+    the next)."""
+    sys.path[:0] = [str(ROOT / "app"), str(ROOT)]  # the explorer's package, and rpam next to it
+    from rpam_explorer.gcpolicy import COLLECT_DELAY_S
+    from rpam_explorer.serving import CHECK_UNUSED_MS, UNUSED_LIFETIME_MS
+
+    return (CHECK_UNUSED_MS + UNUSED_LIFETIME_MS) / 1000 + COLLECT_DELAY_S + 2.0
+
+
 def start_explorer(num_procs, log_path, cpus=None):
     """``python -m app.serve`` on a free port (on the CPUs ``cpus`` only, if given)."""
     port = latency.free_port()

@@ -63,10 +63,12 @@ load = _load("rpam_load_bench", "load.py")
 wsclient = load.wsclient
 
 TIMEOUT = 120.0
-#: Wait after closing sessions before the next measurement: the server reaps them and its gc
-#: policy collects what they left 10 s after they close (app/rpam_explorer/gcpolicy.py); a
-#: class's sessions stay open, so that collection is not part of opening theirs.
-SETTLE_S = 13.0
+#: Wait after closing sessions before the next measurement: the server reaps them (up to
+#: 20 s after they close) and its gc policy collects what they left 10 s after that
+#: (app/rpam_explorer/gcpolicy.py; load.reap_wait_s); a class's sessions stay open, so that
+#: collection is not part of opening theirs. (It was 13 s until 2026-12-19, too short: the
+#: collection of one level's sessions, a pause of 0.2-0.3 s, fell in the next level.)
+SETTLE_S = load.reap_wait_s()
 
 
 class TimedSession(wsclient.Session):

@@ -67,20 +67,6 @@ def slope_per_100(rows):
     return 100 * k, 100 * se
 
 
-def reap_wait_s():
-    """How long after its last session closed the server has reaped them all and collected
-    what they left (the serve settings): a session is reaped at most CHECK_UNUSED_MS +
-    UNUSED_LIFETIME_MS after it closed, and the gc policy's full collection runs
-    COLLECT_DELAY_S after a reap (gcpolicy.py). Reading the RSS before that collection
-    counts the garbage of the last sessions reaped (seen: +40 MB in one reading, gone in
-    the next)."""
-    sys.path[:0] = [str(ROOT / "app"), str(ROOT)]  # the explorer's package, and rpam next to it
-    from rpam_explorer.gcpolicy import COLLECT_DELAY_S
-    from rpam_explorer.serving import CHECK_UNUSED_MS, UNUSED_LIFETIME_MS
-
-    return (CHECK_UNUSED_MS + UNUSED_LIFETIME_MS) / 1000 + COLLECT_DELAY_S + 2.0
-
-
 async def one(browser, url, seed, errors):
     ctx = await browser.new_context(viewport={"width": 1200, "height": 900})
     page = await ctx.new_page()
@@ -98,7 +84,7 @@ async def one(browser, url, seed, errors):
 async def soak(url, pid, args, log_path):
     from playwright.async_api import async_playwright
 
-    wait = reap_wait_s()
+    wait = load.reap_wait_s()
     errors: list[str] = []
     rows = []
     async with async_playwright() as pw:
@@ -145,7 +131,7 @@ def main(argv=None):
         try:
             print(f"explorer: python -m app.serve (allocator {allocator(proc.pid)}); "
                   f"idle RSS {load.rss_mb(proc.pid):.1f} MB; "
-                  f"closed sessions reaped and collected within {reap_wait_s():.0f} s")
+                  f"closed sessions reaped and collected within {load.reap_wait_s():.0f} s")
             rows, errors, server_errors, live = asyncio.run(soak(url, proc.pid, args, log_path))
         finally:
             proc.terminate()
