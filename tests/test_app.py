@@ -819,15 +819,12 @@ def test_figures_copied_or_made_afresh_serialise_the_same_document():
 
 
 def _layout_values(pane):
-    layout = pane.layout
-    assert type(layout) is pn_row() and layout.objects == [pane]
-    return {k: v for k, v in layout.param.values().items() if k not in ("name", "objects")}
-
-
-def pn_row():
+    """The parameters of ``pane.layout`` (a Row holding the pane), but its name and objects."""
     import panel as pn
 
-    return pn.Row
+    layout = pane.layout
+    assert type(layout) is pn.Row and layout.objects == [pane]
+    return {k: v for k, v in layout.param.values().items() if k not in ("name", "objects")}
 
 
 def test_panes_make_their_layout_when_first_asked_with_panels_parameters():
@@ -839,18 +836,15 @@ def test_panes_make_their_layout_when_first_asked_with_panels_parameters():
 
     from rpam_explorer import panes
 
-    def made(cls, obj, **params):
-        return cls(obj, **params)
-
     for name, obj in (("HTML", "<p>x</p>"), ("Markdown", "*x*"), ("Alert", "x"), ("Bokeh", None)):
         ours_cls, panels_cls = getattr(panes, name), getattr(pn.pane, name)
         for params in ({}, dict(width=120, height=40, margin=(1, 2, 3, 4)),
                        dict(sizing_mode="stretch_width", visible=False, margin=(0, 10))):
-            pair = [made(c, figure() if obj is None else obj, **params) for c in (ours_cls, panels_cls)]
+            pair = [c(figure() if obj is None else obj, **params) for c in (ours_cls, panels_cls)]
             ours, panels = pair
             assert isinstance(ours, panels_cls) and isinstance(ours.__dict__["_rpam_layout"], panes._Later)
             assert _layout_values(ours) == _layout_values(panels), (name, params)
-            pair = [made(c, figure() if obj is None else obj, **params) for c in (ours_cls, panels_cls)]
+            pair = [c(figure() if obj is None else obj, **params) for c in (ours_cls, panels_cls)]
             for p in pair:  # changed before the layout is read
                 p.param.update(width=200, height=60, visible=False, margin=5)
                 p.min_width = 50
