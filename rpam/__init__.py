@@ -15,6 +15,7 @@ from ._analysis import Response, classify, mean_deviation, rotation_of, window_m
 from ._calibrate import Calibration, CalibrationCurves, CalibrationGrid, calibrate_grid, calibrate_h, fig6_curves
 from ._element import (
     SQUARE,
+    axis_segments,
     DeformationGradient,
     ElementFrames,
     MohrCircle,
@@ -167,6 +168,7 @@ __all__ = [
     "mohr_circle",
     "MohrCircle",
     "coulomb_points",
+    "axis_segments",
     "element_frames",
     "ElementFrames",
     "SQUARE",

@@ -50,6 +50,7 @@ __all__ = [
     "MohrCircle",
     "mohr_circle",
     "coulomb_points",
+    "axis_segments",
     "ElementFrames",
     "element_frames",
     "SQUARE",
@@ -251,8 +252,26 @@ def coulomb_points(phi, p=1.0):
 
 
 def axis_segments(theta, length=1.0):
-    """End points (x0, y0, x1, y1) of lines through the origin at ``theta`` [deg] (arrays),
-    of total length ``length``: the crosses and slip lines drawn on the element."""
+    """End points of lines through the origin at angles ``theta``: the crosses of the
+    principal axes and the slip lines drawn on the element.
+
+    Parameters
+    ----------
+    theta : float or array_like
+        The lines' angles from the x axis [deg], anticlockwise.
+    length : float
+        Each line's total length, centred on the origin (the element's units).
+
+    Returns
+    -------
+    x0, y0, x1, y1 : ndarray
+        The two end points of each line, of the shape of ``theta``.
+
+    Examples
+    --------
+    >>> [round(float(v), 6) for v in rpam.axis_segments(90.0, 2.0)]
+    [-0.0, -1.0, 0.0, 1.0]
+    """
     th = np.radians(np.asarray(theta, dtype=float))
     dx, dy = 0.5 * length * np.cos(th), 0.5 * length * np.sin(th)
     return -dx, -dy, dx, dy

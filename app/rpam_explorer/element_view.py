@@ -24,7 +24,6 @@ from bokeh.models import Circle as CircleGlyph
 from bokeh.plotting import figure
 
 import rpam
-from rpam._element import axis_segments
 
 from . import panes
 from .gif import GifMaker
@@ -225,12 +224,12 @@ def frame_columns(fr, pick):
             angles += [th, th + 90.0]
             colours += [COLOURS[m][0]] * 2
             widths += [2.0, 2.0]
-    x0, y0, x1, y1 = axis_segments(np.stack(angles, 1), 2.6)
+    x0, y0, x1, y1 = rpam.axis_segments(np.stack(angles, 1), 2.6)
     put("cross", x0=x0, y0=y0, x1=x1, y1=y1)
     static["cross"] = {"color": colours, "width": widths}
     if pick in fr.theta_T:
         S1, S2 = fr.slip[pick]
-        x0, y0, x1, y1 = axis_segments(np.stack([S1, S2], 1), 3.4)
+        x0, y0, x1, y1 = rpam.axis_segments(np.stack([S1, S2], 1), 3.4)
         put("slip", x0=x0, y0=y0, x1=x1, y1=y1)
         th, td = fr.theta_T[pick], fr.theta_D
         put("arc", start=np.minimum(th, td), end=np.maximum(th, td))
