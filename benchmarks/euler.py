@@ -17,7 +17,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 import rpam
-from rpam._integrate import ADAPTIVE_ATOL, ADAPTIVE_RTOL
+from rpam._solving.integrate import ADAPTIVE_ATOL, ADAPTIVE_RTOL
 
 A, W, PHI = 0.04 * math.pi, 0.1 * math.pi, math.radians(35.0)
 

@@ -29,8 +29,8 @@ import time
 import numpy as np
 
 import rpam
-from rpam import _lockmap as L
-from rpam import _lockmap_kernels as K
+from rpam._analysis import lockmap as L
+from rpam._analysis import lockmap_kernels as K
 
 A_RANGE, B_RANGE = (-3.0, 3.0), (0.0, 2.0)
 TAU1, TAU2 = 2 * math.radians(120.0), 2 * math.radians(720.0)

@@ -10,10 +10,10 @@ The whole public surface is listed in ``__all__``.
 
 __version__ = "0.1.0"
 
-from ._animate import animate, render_frame
-from ._analysis import Response, classify, mean_deviation, rotation_of, window_mean_i
-from ._calibrate import Calibration, CalibrationCurves, CalibrationGrid, calibrate_grid, calibrate_h, fig6_curves
-from ._element import (
+from ._plotting.animate import animate, render_frame
+from ._analysis.measures import Response, classify, mean_deviation, rotation_of, window_mean_i
+from ._analysis.calibrate import Calibration, CalibrationCurves, CalibrationGrid, calibrate_grid, calibrate_h, fig6_curves
+from ._analysis.element import (
     SQUARE,
     axis_segments,
     DeformationGradient,
@@ -28,13 +28,13 @@ from ._element import (
     mohr_circle,
     stress_state,
 )
-from ._explore import Exploration, band_deviation, depends_on, explore, state_at, t_end_for_rotation
-from ._fit import BASELINE as COMPARE_BASELINE
-from ._fit import COMPARE_MODELS, Comparison, FitResult, Interval, compare, fit
-from ._fit import DEFAULT_FREE as FIT_DEFAULT_FREE
-from ._fit import MODEL_PARAMETERS as FIT_PARAMETERS
-from ._flows import FLOWS, CyclicSimpleShearFlow, Flow, PureShearFlow, RPAMFlow, SimpleShearFlow, TableFlow, read_table
-from ._lockmap import (
+from ._teaching.explore import Exploration, band_deviation, depends_on, explore, state_at, t_end_for_rotation
+from ._fitting.fit import BASELINE as COMPARE_BASELINE
+from ._fitting.fit import COMPARE_MODELS, Comparison, FitResult, Interval, compare, fit
+from ._fitting.fit import DEFAULT_FREE as FIT_DEFAULT_FREE
+from ._fitting.fit import MODEL_PARAMETERS as FIT_PARAMETERS
+from ._solving.flows import FLOWS, CyclicSimpleShearFlow, Flow, PureShearFlow, RPAMFlow, SimpleShearFlow, TableFlow, read_table
+from ._analysis.lockmap import (
     LOCK_WINDOW,
     LockMap,
     LockPoint,
@@ -51,8 +51,8 @@ from ._lockmap import (
     sin_phi_star,
     where,
 )
-from ._measured import Measured, read_measured
-from ._models import (
+from ._fitting.measured import Measured, read_measured
+from ._solving.models import (
     MODELS,
     ModelSpec,
     coaxial,
@@ -63,11 +63,11 @@ from ._models import (
     revised_double_shearing,
     volumetric_rate,
 )
-from ._presets import PRESETS, get_preset
-from ._reproduce import reproduce
-from ._result import BatchResult, Result, read_csv
-from ._solve import DEFAULTS, solve, solve_batch
-from ._tours import (
+from ._solving.presets import PRESETS, get_preset
+from ._teaching.reproduce import reproduce
+from ._solving.result import BatchResult, Result, read_csv
+from ._solving.solve import DEFAULTS, solve, solve_batch
+from ._teaching.tours import (
     TOURS,
     Claim,
     ClaimSpec,
@@ -82,7 +82,7 @@ from ._tours import (
     step_explore_kwargs,
     step_parameters,
 )
-from ._validate import EULER_STABILITY_LIMIT, LIMITS, PHI_MIN, ParameterError
+from ._solving.validate import EULER_STABILITY_LIMIT, LIMITS, PHI_MIN, ParameterError
 
 __all__ = [
     "__version__",

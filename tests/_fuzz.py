@@ -26,7 +26,7 @@ from hypothesis import strategies as st
 
 import rpam
 from rpam import ParameterError
-from rpam._cli import main
+from rpam._cli.main import main
 
 SPECIAL = [0, 0.0, -0.0, -1, 1, -1.0, 1e-300, 5e-324, -5e-324, 2.2250738585e-313, 1e300, -1e300, 1e18,
            rpam.PHI_MIN, rpam.PHI_MIN * (1 - 1e-12),

@@ -12,10 +12,10 @@ pytest.importorskip("matplotlib")
 Image = pytest.importorskip("PIL.Image")
 
 import rpam  # noqa: E402
-import rpam._animate as A  # noqa: E402
-from rpam._animate import animate, frame_times, render_frame  # noqa: E402
-from rpam._cli import main  # noqa: E402
-from rpam._element import axis_segments, element_frames  # noqa: E402
+import rpam._plotting.animate as A  # noqa: E402
+from rpam._plotting.animate import animate, frame_times, render_frame  # noqa: E402
+from rpam._cli.main import main  # noqa: E402
+from rpam._analysis.element import axis_segments, element_frames  # noqa: E402
 
 SMALL = ["--frames", "6", "--size", "400x240"]
 SIZE = (400, 240)
@@ -323,7 +323,7 @@ def test_help_names_units_and_import_rpam_stays_light(capsys):
     for text in ("--fps", "--frames", "--size", "--t T", "--out", "[1/s]", "[px]", "[s]", "[deg]",
                  "default: anim.gif", "--phi", "--gamma-dot", "--method"):
         assert text in h
-    code = ("import sys, rpam, rpam._animate, rpam._cli; rpam._cli.build_parser(); "
+    code = ("import sys, rpam, rpam._plotting.animate, rpam._cli.main; rpam._cli.main.build_parser(); "
             "print(sorted(m for m in sys.modules if m.split('.')[0] in ('matplotlib', 'PIL')))")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert p.returncode == 0 and p.stdout.strip() == "[]", p.stderr

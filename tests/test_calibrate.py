@@ -8,7 +8,7 @@ import pytest
 
 import rpam
 from rpam import ParameterError, calibrate_grid, calibrate_h, mean_deviation
-from rpam._cli import main
+from rpam._cli.main import main
 
 
 @pytest.fixture(scope="module")

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import rpam
-from rpam._cli import main
+from rpam._cli.main import main
 
 
 def run(*args, **kw):
@@ -127,7 +127,7 @@ def test_full_disk_leaves_no_file_under_the_name(tmp_path, monkeypatch, capsys):
 
 
 def test_interrupt_mid_run_exits_130_and_leaves_nothing(tmp_path, monkeypatch, capsys):
-    import rpam._cli_solve as cli_solve
+    import rpam._cli.solve as cli_solve
 
     def interrupted(*a, **k):
         raise KeyboardInterrupt

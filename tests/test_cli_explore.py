@@ -9,8 +9,8 @@ import sys
 
 import pytest
 
-from rpam import _cli_explore
-from rpam._cli import main
+from rpam._cli import explore as _cli_explore
+from rpam._cli.main import main
 
 SETTINGS = ("RPAM_PORT", "RPAM_ADDRESS", "RPAM_ALLOW_ORIGIN", "RPAM_ALLOW_ANY_ORIGIN", "RPAM_NUM_PROCS",
             "BOKEH_ALLOW_WS_ORIGIN")
@@ -23,7 +23,7 @@ def run(*args, env=None):
 
 
 def test_help_lists_explore_and_loads_no_panel():
-    code = ("import sys\nfrom rpam._cli import main\n"
+    code = ("import sys\nfrom rpam._cli.main import main\n"
             "try:\n    main(['explore', '--help'])\nexcept SystemExit as e:\n    assert e.code == 0\n"
             "print(sorted(m for m in ('panel', 'param', 'holoviews', 'bokeh', 'rpam_explorer') if m in sys.modules))")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)

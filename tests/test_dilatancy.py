@@ -10,7 +10,7 @@ from scipy.integrate import solve_ivp
 
 import rpam
 from rpam import ParameterError
-from rpam._cli import main as cli
+from rpam._cli.main import main as cli
 
 A, W = 0.04 * math.pi, 0.1 * math.pi
 

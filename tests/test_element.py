@@ -1,4 +1,4 @@
-"""The soil element (rpam._element): F(t), the stress state at yield, the slip lines and the
+"""The soil element (rpam._analysis.element): F(t), the stress state at yield, the slip lines and the
 Mohr circles, against closed forms and the identities of the construction."""
 
 import math
@@ -151,7 +151,7 @@ def test_element_frames_sample_the_solution():
         assert fr.slip["double-shearing"][0][j] == pytest.approx(S1)
     assert "free-rotating" not in fr.theta_T and set(fr.stress) == {"double-shearing", "revised-double-shearing"}
     # the arrows are v = L x at fixed points, scaled by arrow_scale
-    L = rpam._element.velocity_gradient(rpam.RPAMFlow(**PAPER), fr.t[17])
+    L = rpam._analysis.element.velocity_gradient(rpam.RPAMFlow(**PAPER), fr.t[17])
     x0, y0, x1, y1 = fr.arrows[17]
     np.testing.assert_allclose((x1 - x0) / fr.arrow_scale, L[0] * x0 + L[1] * y0, atol=1e-12)
     with pytest.raises(ParameterError, match="t"):

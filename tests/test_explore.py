@@ -1,4 +1,4 @@
-"""rpam._explore: what the explorer shows, checked against the solver itself."""
+"""rpam._teaching.explore: what the explorer shows, checked against the solver itself."""
 
 import math
 
@@ -202,7 +202,7 @@ def test_explore_a_table_that_changes_volume_draws_the_dilatant_models_only(tmp_
 def test_a_view_of_a_table_reads_the_file_once(tmp_path, monkeypatch):
     """The view builds the flow once and hands the same table to every model's solve (the
     file is not read again for each model, nor for the band's bounds)."""
-    import rpam._flows as F
+    import rpam._solving.flows as F
 
     path = tmp_path / "L.csv"
     path.write_text("t_s,L11_per_s,L12_per_s,L21_per_s,L22_per_s\n0,0,0.05,0,0\n20,0,0.05,0,0\n")

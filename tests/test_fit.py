@@ -15,9 +15,9 @@ import pytest
 
 import rpam
 from rpam import Measured, ParameterError, compare, fit, read_measured
-from rpam._cli import main
-from rpam._fit import _wrap
-from rpam._measured import MAX_MEASURED_BYTES, MAX_MEASURED_ROWS
+from rpam._cli.main import main
+from rpam._fitting.fit import _wrap
+from rpam._fitting.measured import MAX_MEASURED_BYTES, MAX_MEASURED_ROWS
 
 REVISED = "revised-double-shearing"
 

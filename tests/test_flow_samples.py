@@ -1,10 +1,10 @@
-"""The flow's samples are computed once per flow and time grid and shared (rpam._solve)."""
+"""The flow's samples are computed once per flow and time grid and shared (rpam._solving.solve)."""
 
 import numpy as np
 import pytest
 
 import rpam
-from rpam import _solve
+from rpam._solving import solve as _solve
 
 FIELDS = ("theta_D", "theta_E", "E_alpha", "E_beta", "D_alpha", "D_beta")
 
@@ -56,7 +56,7 @@ def test_a_different_flow_or_grid_gets_its_own_samples():
 
 def test_minus_zero_is_not_zero():
     """Keys are the parameters' bits: a flow given omega = -0.0 is not served 0.0's arrays."""
-    from rpam._flows import RPAMFlow
+    from rpam._solving.flows import RPAMFlow
 
     t = np.linspace(0, 1, 5)
     p = _solve._flow_samples(RPAMFlow(A=1.0, omega=0.0), t)
@@ -81,9 +81,9 @@ def test_a_view_of_the_explorer_solves_the_flow_once():
 
 
 def test_kept_holds_the_last_few_by_exact_key():
-    """rpam._kept.Kept, the store of the flow samples, F(t) and parsed tables: the least
+    """rpam._solving.kept.Kept, the store of the flow samples, F(t) and parsed tables: the least
     recently used goes first, and a hit makes an entry the most recent."""
-    from rpam._kept import Kept
+    from rpam._solving.kept import Kept
 
     k = Kept(2)
     a, b, c = object(), object(), object()

@@ -18,8 +18,9 @@ from scipy.integrate import cumulative_trapezoid
 
 import rpam
 from rpam import CyclicSimpleShearFlow, Flow, ParameterError, PureShearFlow, TableFlow
-from rpam import _flows, _solve
-from rpam._cli import main
+from rpam._solving import flows as _flows
+from rpam._solving import solve as _solve
+from rpam._cli.main import main
 
 HEADER = "t_s,L11_per_s,L12_per_s,L21_per_s,L22_per_s"
 A, W = 0.04 * math.pi, 0.1 * math.pi
@@ -173,7 +174,7 @@ def test_table_kinematics_closed_form(tmp_path):
 
 
 def test_compiled_kernel_branches_against_a_python_loop():
-    """Euler (32) through rpam (codes 2, 3, 4 of rpam._kernels._flow_rates) against eq (32)
+    """Euler (32) through rpam (codes 2, 3, 4 of rpam._solving.kernels._flow_rates) against eq (32)
     written out with this module's own rates."""
     phi = math.radians(35.0)
     c = 1 / (2 * math.sin(phi))
@@ -503,7 +504,7 @@ def test_bad_flow_objects_are_refused_in_one_line(obj, text):
 
 
 def test_python_euler_has_its_own_lower_cap():
-    from rpam._integrate import MAX_PYTHON_EULER_STEPS
+    from rpam._solving.integrate import MAX_PYTHON_EULER_STEPS
 
     with pytest.raises(ParameterError, match="Euler steps for a Python flow") as e:
         rpam.solve("double-shearing", phi=35, flow=HandRPAM(A, W), method="euler", dt=1e-5, t_end=20)

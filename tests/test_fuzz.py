@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 import rpam
-from rpam._cli import main
+from rpam._cli.main import main
 
 from . import _fuzz, _stats
 

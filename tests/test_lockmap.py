@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import rpam
-from rpam._cli import main
+from rpam._cli.main import main
 
 B4 = 0.4  # A/omega at the section 4 settings
 PI = math.pi
@@ -63,7 +63,7 @@ def test_mean_i_ab_equals_window_mean_i_of_the_solution():
 
 
 def test_mean_i_by_the_linear_system_equals_direct_rk4_of_the_phase_equation():
-    from rpam import _lockmap_kernels as K
+    from rpam._analysis import lockmap_kernels as K
 
     tau1, tau2 = 2 * math.radians(120), 2 * math.radians(720)
     for a, b in ((1.3, 0.4), (-2.0, 0.4), (0.5, 0.4), (1.5, 1.2), (0.2, 1.9), (6.0, 0.1)):
@@ -323,7 +323,7 @@ def test_cli_bad_input_exits_2_with_one_line(args, name, capsys):
 
 
 def test_plot_lock_map_with_markers(tmp_path):
-    from rpam._plot_lockmap import plot_lock_map, save_png
+    from rpam._plotting.lockmap import plot_lock_map, save_png
 
     m = rpam.lock_map((-2.0, 2.0), (0.0, 1.0), n=(21, 6))
     pts = [rpam.where("revised-double-shearing", phi=35, h=2.0), rpam.where("double-shearing", phi=20)]
@@ -336,7 +336,7 @@ def test_plot_lock_map_with_markers(tmp_path):
 def test_docstring_examples_run():
     import doctest
 
-    from rpam import _lockmap
+    from rpam._analysis import lockmap as _lockmap
 
     res = doctest.testmod(_lockmap)
     assert res.attempted > 0 and res.failed == 0

@@ -70,9 +70,9 @@ def test_euler_is_first_order_and_adaptive_agrees_with_fine_euler():
                                      ("revised-double-shearing", 2.0), ("revised-double-shearing", 300.0)])
 @pytest.mark.parametrize("flow", ["rpam", "simple-shear"])
 def test_adaptive_agrees_with_scipy_dop853(model, h, flow):
-    from rpam._flows import make_flow
-    from rpam._integrate import integrate_scipy
-    from rpam._models import _shearing_coefficient
+    from rpam._solving.flows import make_flow
+    from rpam._solving.integrate import integrate_scipy
+    from rpam._solving.models import _shearing_coefficient
 
     kw = dict(A=None, omega=None) if flow == "rpam" else dict(gamma_dot=0.4)
     r = rpam.solve(model, phi=30, h=h, theta0=10, flow=flow, **kw)

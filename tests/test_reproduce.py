@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 import rpam
-from rpam._cli import main
-from rpam._reproduce import ITEMS, format_table1, table1
+from rpam._cli.main import main
+from rpam._teaching.reproduce import ITEMS, format_table1, table1
 
 PNG = b"\x89PNG\r\n\x1a\n"
 

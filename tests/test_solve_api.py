@@ -169,7 +169,7 @@ def test_metadata_names_every_parameter_with_its_unit():
     assert "# equations: (18b) -> (28); integrator: Euler (32)" in text
 
 
-@pytest.mark.parametrize("name", ["rpam._models", "rpam._solve"])
+@pytest.mark.parametrize("name", ["rpam._solving.models", "rpam._solving.solve"])
 def test_docstring_examples_run(name):
     mod = importlib.import_module(name)
     res = doctest.testmod(mod, extraglobs={"math": math})

@@ -1,4 +1,4 @@
-"""rpam._tours: the guided tours of the paper's figures, and every claim they make."""
+"""rpam._teaching.tours: the guided tours of the paper's figures, and every claim they make."""
 
 import dataclasses
 import math
@@ -11,14 +11,14 @@ from pathlib import Path
 import pytest
 
 import rpam
-from rpam import _tours as T
+from rpam._teaching import tours as T
 
-RAW = tomllib.loads(resources.files("rpam").joinpath("tours.toml").read_text("utf-8"))
+RAW = tomllib.loads(resources.files("rpam._teaching").joinpath("tours.toml").read_text("utf-8"))
 STEPS = [s for tour in T.TOURS.values() for s in tour.steps]
 IDS = [f"{s.tour}-{s.index}" for s in STEPS]
 
 #: The digits a template may hold outside its placeholders: figure names, equation and
-#: section numbers (written out here, independently of rpam._tours.ALLOWED_DIGITS).
+#: section numbers (written out here, independently of rpam._teaching.tours.ALLOWED_DIGITS).
 WHITELIST = re.compile(r"Fig ?[0-9]+[ab]?|\([0-9]{1,2}[a-z]?\)|§[0-9](?:\.[0-9])?")
 
 
@@ -62,8 +62,8 @@ def test_tours_toml_is_package_data():
     root = Path(__file__).resolve().parents[1]
     pyproject = tomllib.loads((root / "pyproject.toml").read_text("utf-8"))
     globs = pyproject["tool"]["setuptools"]["package-data"]["rpam"]
-    assert any(Path("tours.toml").match(g) for g in globs)
-    assert resources.files("rpam").joinpath("tours.toml").is_file()
+    assert any(Path("_teaching/tours.toml").match(g) for g in globs)
+    assert resources.files("rpam._teaching").joinpath("tours.toml").is_file()
 
 
 @pytest.mark.parametrize("step", STEPS, ids=IDS)
@@ -105,7 +105,7 @@ def test_step_parameters_are_explorer_inputs(step):
     assert set(step.sets) <= set(T.STEP_KEYS)
     assert all(m in rpam.MODELS for m in p["models"])
     assert p["x_axis"] in ("t", "theta_D") and p["duration"] in ("t_end", "rotation")
-    assert p["family"] in (None, *rpam._explore.FAMILY_PARAMETERS)
+    assert p["family"] in (None, *rpam._teaching.explore.FAMILY_PARAMETERS)
     kw = T.step_explore_kwargs(step)
     view = rpam.explore(**kw)  # rpam.explore itself accepts them (not the tours' cache)
     assert view.models == tuple(p["models"])

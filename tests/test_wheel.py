@@ -91,15 +91,17 @@ def test_the_wheel_holds_rpam_the_explorer_and_their_data(wheel):
         names = set(z.namelist())
         entry_points = z.read(next(n for n in names if n.endswith(".dist-info/entry_points.txt"))).decode()
         metadata = z.read(next(n for n in names if n.endswith(".dist-info/METADATA"))).decode()
-    for name in ("rpam/__init__.py", "rpam/_cli_explore.py", "rpam/tours.toml", "rpam/presets.toml", "rpam/py.typed",
-                 "rpam_explorer/__init__.py", "rpam_explorer/serving.py", "rpam_explorer/app.py",
-                 "rpam_explorer/gif_worker.py"):
+    for name in ("rpam/__init__.py", "rpam/_cli/explore.py", "rpam/_teaching/tours.toml",
+                 "rpam/_solving/presets.toml", "rpam/py.typed", "rpam_explorer/__init__.py"):
         assert name in names, name
-    # every module of the explorer in the checkout (views added later too) is in the wheel
-    for path in (ROOT / "app" / "rpam_explorer").glob("*.py"):
-        assert f"rpam_explorer/{path.name}" in names, path.name
+    # every module and data file of rpam and of the explorer in the checkout, in every
+    # subpackage (modules added later too), is in the wheel
+    for top, folder in (("rpam", ROOT / "rpam"), ("rpam_explorer", ROOT / "app" / "rpam_explorer")):
+        for path in folder.rglob("*"):
+            if path.suffix in (".py", ".toml") and "__pycache__" not in path.parts:
+                assert f"{top}/{path.relative_to(folder).as_posix()}" in names, path
     assert {n.split("/")[0] for n in names} == {"rpam", "rpam_explorer", wheel.name.split("-py3")[0] + ".dist-info"}
-    assert "rpam = rpam._cli:main" in entry_points
+    assert "rpam = rpam._cli.main:main" in entry_points
     assert "Provides-Extra: app" in metadata
 
 
