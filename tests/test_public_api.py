@@ -7,6 +7,7 @@ anew and commit it with the change:
     python -m tests.test_public_api
 """
 
+import ast
 import dataclasses
 import inspect
 import json
@@ -80,12 +81,32 @@ def public_api():
 def test_public_api_is_the_recorded_one():
     recorded = json.loads(RECORD.read_text("utf-8"))
     live = public_api()
-    assert live["__all__"] == recorded["__all__"], "rpam.__all__ changed (names or order)"
+    assert live["__all__"] == recorded["__all__"], (
+        "rpam.__all__ changed (names or order): "
+        f"added {sorted(set(live['__all__']) - set(recorded['__all__']))}, "
+        f"removed {sorted(set(recorded['__all__']) - set(live['__all__']))}")
     changed = [n for n in recorded["names"] if live["names"].get(n) != recorded["names"][n]]
     assert not changed, (
         f"public API changed for {changed}: "
         + "; ".join(f"{n}: {recorded['names'][n]} -> {live['names'].get(n)}" for n in changed[:3])
         + " (if deliberate: python -m tests.test_public_api)")
+
+
+def test_all_is_written_once_in_the_modules():
+    """rpam.__all__ is the modules' ``__all__`` joined: rpam/__init__ star-imports exactly the
+    modules of ``_PUBLIC_MODULES``, types no public name itself, and no name is in two modules."""
+    tree = ast.parse(Path(rpam.__file__).read_text("utf-8"))
+    starred = ["rpam." + node.module for node in tree.body
+               if isinstance(node, ast.ImportFrom) and node.level == 1
+               and any(a.name == "*" for a in node.names)]
+    assert starred == [m.__name__ for m in rpam._PUBLIC_MODULES]
+    typed = {c.value for node in ast.walk(tree) if isinstance(node, ast.List)
+             for c in node.elts if isinstance(c, ast.Constant)}
+    assert typed == {"__version__"}
+    assert len(rpam.__all__) == len(set(rpam.__all__))
+    for module in rpam._PUBLIC_MODULES:
+        for name in module.__all__:
+            assert getattr(module, name) is getattr(rpam, name), (module.__name__, name)
 
 
 def test_public_names_come_from_the_package():

@@ -23,7 +23,8 @@ import numpy as np
 from .measures import _window, classify, window_batch, window_mean_i
 from .._solving.validate import ParameterError, array_in_range, real_scalar
 
-__all__ = ["calibrate_h", "calibrate_grid", "fig6_curves", "Calibration", "CalibrationGrid", "CalibrationCurves"]
+__all__ = ["calibrate_h", "calibrate_grid", "Calibration", "CalibrationGrid", "fig6_curves",
+           "CalibrationCurves"]
 
 MODEL = "revised-double-shearing"
 

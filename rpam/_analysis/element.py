@@ -40,21 +40,9 @@ from .._solving.flows import Flow, flow_of_params
 from .._solving.kept import Kept
 from .._solving.validate import ParameterError, in_range
 
-__all__ = [
-    "DeformationGradient",
-    "deformation_gradient",
-    "StressState",
-    "stress_state",
-    "characteristics",
-    "face_point",
-    "MohrCircle",
-    "mohr_circle",
-    "coulomb_points",
-    "axis_segments",
-    "ElementFrames",
-    "element_frames",
-    "SQUARE",
-]
+__all__ = ["deformation_gradient", "DeformationGradient", "stress_state", "StressState",
+           "characteristics", "face_point", "mohr_circle", "MohrCircle", "coulomb_points",
+           "axis_segments", "element_frames", "ElementFrames", "SQUARE"]
 
 #: The undeformed sample: the unit square centred on the origin, closed (5 vertices, X and Y).
 SQUARE = (np.array([-0.5, 0.5, 0.5, -0.5, -0.5]), np.array([-0.5, -0.5, 0.5, 0.5, -0.5]))

@@ -25,22 +25,9 @@ from .._solving import validate as V
 from .._solving.result import read_only
 from .._solving.validate import ParameterError
 
-__all__ = [
-    "LOCK_WINDOW",
-    "reduction",
-    "h_from_a",
-    "RotationNumber",
-    "rotation_number",
-    "lock_boundary",
-    "mean_i_ab",
-    "a_for_mean_i",
-    "h_for_mean_i",
-    "LockMap",
-    "lock_map",
-    "default_lock_map",
-    "LockPoint",
-    "where",
-]
+__all__ = ["reduction", "sin_phi_star", "h_from_a", "RotationNumber", "rotation_number", "lock_boundary",
+           "mean_i_ab", "a_for_mean_i", "h_for_mean_i", "LOCK_WINDOW", "LockMap", "lock_map",
+           "default_lock_map", "LockPoint", "where"]
 
 #: The rotation window of section 4.6 (Fig 6) [deg of ``|theta_D - theta_D^0|``].
 LOCK_WINDOW = (120.0, 720.0)

@@ -14,15 +14,7 @@ import numpy as np
 
 from .._solving.validate import ParameterError, real_scalar
 
-__all__ = [
-    "window_mean_i",
-    "rotation_of",
-    "mean_deviation",
-    "classify",
-    "Response",
-    "FORCING_PERIOD_DEG",
-    "SLIP_THRESHOLD_DEG",
-]
+__all__ = ["window_mean_i", "rotation_of", "mean_deviation", "classify", "Response"]
 
 #: Rotation of the strain-rate axes over one period of the designed field [deg]: the rates
 #: (9) repeat when 2 omega t grows by 2 pi, i.e. when theta_D has turned by 180 deg.

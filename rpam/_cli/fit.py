@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 
 from .solve import add_flow_arguments
-from .._fitting.fit import COMPARE_MODELS, MODEL_PARAMETERS, compare, fit
+from .._fitting.fit import COMPARE_MODELS, FIT_PARAMETERS, compare, fit
 from .._fitting.measured import LOADING_KEYWORDS, read_measured
 from .._solving.validate import ParameterError
 
@@ -25,13 +25,13 @@ def add_parser(sub):
         "Angles in degrees.",
     )
     p.add_argument("data", metavar="DATA", help="the measured CSV file")
-    p.add_argument("--model", choices=list(MODEL_PARAMETERS), metavar="MODEL",
-                   help="the model to fit: " + ", ".join(MODEL_PARAMETERS) + " (required without --compare)")
+    p.add_argument("--model", choices=list(FIT_PARAMETERS), metavar="MODEL",
+                   help="the model to fit: " + ", ".join(FIT_PARAMETERS) + " (required without --compare)")
     p.add_argument("--free", action="append", choices=list(_PARAMS), metavar="PARAM",
                    help="a parameter to fit (repeat for several): h, phi, theta0, chi where the model has "
                    "them (default: h for revised-double-shearing, phi for double-shearing and cosserat)")
     p.add_argument("--compare", action="store_true", help="fit several models and print the ranking table")
-    p.add_argument("--models", nargs="+", choices=list(MODEL_PARAMETERS), metavar="MODEL",
+    p.add_argument("--models", nargs="+", choices=list(FIT_PARAMETERS), metavar="MODEL",
                    help="the models of --compare (default: " + " ".join(COMPARE_MODELS) + "; coaxial is "
                    "always added as the baseline)")
     p.add_argument("--column", choices=("theta_T", "i"),
@@ -78,12 +78,12 @@ def run(args):
         out = compare(data, models=args.models, free=args.free, level=args.level, **fixed)
     else:
         if args.model is None:
-            raise ParameterError("model", None, "required without --compare: one of " + ", ".join(MODEL_PARAMETERS))
+            raise ParameterError("model", None, "required without --compare: one of " + ", ".join(FIT_PARAMETERS))
         if args.models:
             raise ParameterError("models", args.models, "only with --compare")
-        from .._fitting.fit import DEFAULT_FREE
+        from .._fitting.fit import FIT_DEFAULT_FREE
 
-        free = tuple(args.free) if args.free else DEFAULT_FREE[args.model]
+        free = tuple(args.free) if args.free else FIT_DEFAULT_FREE[args.model]
         out = fit(data, args.model, free, start=_starts(args.start) or None, level=args.level, **fixed)
     text = out.to_json() + "\n" if args.json else out.summary() + "\n"
     if args.output:

@@ -30,18 +30,18 @@ from .._solving.models import _cosserat_deviation_rad, _shearing_coefficient, ge
 from .._solving.result import PARAM_COLUMNS, Result, _r, csv_text, read_only, write_text_atomic
 from .._solving.validate import ParameterError
 
-__all__ = ["fit", "compare", "FitResult", "Comparison", "Interval", "MODEL_PARAMETERS", "DEFAULT_FREE",
-           "COMPARE_MODELS", "BASELINE"]
+__all__ = ["fit", "compare", "FIT_PARAMETERS", "FIT_DEFAULT_FREE", "COMPARE_MODELS",
+           "COMPARE_BASELINE", "FitResult", "Comparison", "Interval"]
 
 #: The parameters each model can fit (the free-rotating model predicts a band, not a curve).
-MODEL_PARAMETERS = {
+FIT_PARAMETERS = {
     "coaxial": (),
     "double-shearing": ("phi", "theta0", "chi"),
     "revised-double-shearing": ("h", "phi", "theta0", "chi"),
     "cosserat": ("phi", "chi"),
 }
 #: What :func:`compare` fits of each model unless told otherwise.
-DEFAULT_FREE = {
+FIT_DEFAULT_FREE = {
     "coaxial": (),
     "double-shearing": ("phi",),
     "revised-double-shearing": ("h",),
@@ -49,7 +49,7 @@ DEFAULT_FREE = {
 }
 #: The models :func:`compare` fits by default, and the baseline every other must beat.
 COMPARE_MODELS = ("coaxial", "double-shearing", "revised-double-shearing", "cosserat")
-BASELINE = "coaxial"
+COMPARE_BASELINE = "coaxial"
 
 #: Units at the public boundary.
 UNITS = {"h": "", "phi": "deg", "theta0": "deg", "chi": "deg"}
@@ -768,7 +768,7 @@ def _free_tuple(model, free):
         free = tuple(free)
     except TypeError:
         raise ParameterError("free", free, "a sequence of parameter names") from None
-    allowed = MODEL_PARAMETERS[model]
+    allowed = FIT_PARAMETERS[model]
     for name in free:
         if name not in allowed:
             raise ParameterError("free", name, f"parameters of model {model!r}: " + (", ".join(allowed) or "none"))
@@ -779,8 +779,8 @@ def _free_tuple(model, free):
 
 def _spec_of(model):
     spec = get_model(model)
-    if spec.name not in MODEL_PARAMETERS:
-        raise ParameterError("model", model, "a model that predicts one theta_T: " + ", ".join(MODEL_PARAMETERS)
+    if spec.name not in FIT_PARAMETERS:
+        raise ParameterError("model", model, "a model that predicts one theta_T: " + ", ".join(FIT_PARAMETERS)
                              + " (the free-rotating model gives a band, eq 23, not a curve to fit)")
     return spec
 
@@ -803,7 +803,7 @@ def _fixed_values(model, free, data, given):
     from .._solving.solve import DEFAULTS
 
     out = {}
-    for name in MODEL_PARAMETERS[model]:
+    for name in FIT_PARAMETERS[model]:
         if name in free:
             continue
         v = given.get(name)
@@ -1292,7 +1292,7 @@ def compare(data, models=None, *, free=None, intervals=False, level=0.95, **fixe
         Default :data:`COMPARE_MODELS`: coaxial, double-shearing, revised-double-shearing,
         cosserat.
     free : sequence of str or Mapping, optional
-        What to fit: None, each model's :data:`DEFAULT_FREE` (double-shearing and
+        What to fit: None, each model's :data:`FIT_DEFAULT_FREE` (double-shearing and
         Cosserat-type: phi; revised: h); a sequence, those of its names each model has;
         a mapping, model name -> sequence.
     intervals : bool
@@ -1329,24 +1329,24 @@ def compare(data, models=None, *, free=None, intervals=False, level=0.95, **fixe
         spec = _spec_of(m)
         if spec.name not in names:
             names.append(spec.name)
-    if BASELINE not in names:
-        names.insert(0, BASELINE)
+    if COMPARE_BASELINE not in names:
+        names.insert(0, COMPARE_BASELINE)
     fits = []
     for m in names:
         if free is None:
-            fr = DEFAULT_FREE[m]
+            fr = FIT_DEFAULT_FREE[m]
         elif isinstance(free, Mapping):
-            fr = free.get(m, DEFAULT_FREE[m])
+            fr = free.get(m, FIT_DEFAULT_FREE[m])
         else:
-            fr = tuple(p for p in ((free,) if isinstance(free, str) else free) if p in MODEL_PARAMETERS[m])
-        kw = {p: v for p, v in fixed.items() if p in MODEL_PARAMETERS[m] and p not in fr}
+            fr = tuple(p for p in ((free,) if isinstance(free, str) else free) if p in FIT_PARAMETERS[m])
+        kw = {p: v for p, v in fixed.items() if p in FIT_PARAMETERS[m] and p not in fr}
         fits.append(fit(data, m, fr, intervals=intervals, level=level, **kw))
     fits.sort(key=lambda f: f.aic)
     a0 = fits[0].aic
     delta = tuple(f.aic - a0 for f in fits)
     ew = np.exp(-0.5 * np.array(delta))
     weights = tuple(float(w) for w in ew / ew.sum())
-    return Comparison(fits=tuple(fits), baseline=BASELINE, delta_aic=delta, weights=weights)
+    return Comparison(fits=tuple(fits), baseline=COMPARE_BASELINE, delta_aic=delta, weights=weights)
 
 
 def plot_fit(fit_or_comparison, *, title=None):

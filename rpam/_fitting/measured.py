@@ -22,7 +22,7 @@ from .._solving.flows import _FLOW_KEYWORDS, FLOWS, build_flow
 from .._solving.result import _KEY_TO_PARAM, _parse_value, read_only
 from .._solving.validate import LIMITS, ParameterError
 
-__all__ = ["Measured", "read_measured", "MAX_MEASURED_ROWS", "MAX_MEASURED_BYTES", "LOADING_KEYWORDS"]
+__all__ = ["read_measured", "Measured"]
 
 #: Largest number of data rows of a measured series (the largest n_points of a solve).
 MAX_MEASURED_ROWS = 200_001

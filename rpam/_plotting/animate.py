@@ -37,7 +37,7 @@ from .._solving.result import Result, write_atomic
 from .._solving.solve import DEFAULTS, solve
 from .._solving.validate import ParameterError, real_scalar
 
-__all__ = ["animate", "render_frame", "frame_times", "DEFAULT_SIZE", "DEFAULT_FPS", "DEFAULT_FRAMES"]
+__all__ = ["animate", "render_frame"]
 
 DEFAULT_FPS = 20
 DEFAULT_FRAMES = 120

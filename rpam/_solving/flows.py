@@ -29,28 +29,8 @@ from . import validate as V
 from .kept import Kept
 from .validate import ParameterError
 
-__all__ = [
-    "Flow",
-    "RPAMFlow",
-    "SimpleShearFlow",
-    "PureShearFlow",
-    "CyclicSimpleShearFlow",
-    "TableFlow",
-    "PythonFlow",
-    "FLOWS",
-    "FLOW_PARAMETERS",
-    "SHAPES",
-    "make_flow",
-    "build_flow",
-    "dilatant_chi",
-    "flow_of_params",
-    "read_table",
-    "TABLE_HEADER",
-    "MAX_TABLE_ROWS",
-    "MAX_TABLE_BYTES",
-    "TABLE_TRACE_TOL",
-    "TABLE_RATE_MAX",
-]
+__all__ = ["FLOWS", "Flow", "RPAMFlow", "SimpleShearFlow", "PureShearFlow", "CyclicSimpleShearFlow",
+           "TableFlow", "read_table"]
 
 
 def _sinc(x):

@@ -19,17 +19,8 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = [
-    "coaxial",
-    "double_shearing",
-    "revised_double_shearing",
-    "free_rotating",
-    "cosserat",
-    "volumetric_rate",
-    "ModelSpec",
-    "MODELS",
-    "get_model",
-]
+__all__ = ["MODELS", "ModelSpec", "get_model", "coaxial", "double_shearing",
+           "revised_double_shearing", "free_rotating", "cosserat", "volumetric_rate"]
 
 
 # --- radian cores shared by the public functions and the integrators ---------------------

@@ -16,7 +16,7 @@ import numpy as np
 
 from .validate import EULER_STABILITY_LIMIT
 
-__all__ = ["Result", "BatchResult", "read_csv", "PARAM_COLUMNS", "csv_header"]
+__all__ = ["Result", "BatchResult", "read_csv"]
 
 #: Parameter -> (metadata key with its unit, CLI flag). The flows' parameters after
 #: gamma_dot are written only where the flow has them (the other flows' CSVs are unchanged);

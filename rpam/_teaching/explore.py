@@ -21,18 +21,8 @@ from .._solving.models import _shearing_coefficient, get_model
 from .._solving.solve import DEFAULTS, DILATANT_MODELS, solve_batch
 from .._solving.validate import ParameterError, choice, in_range, real_scalar
 
-__all__ = [
-    "FAMILY_PARAMETERS",
-    "EXPLORE_MAX_EULER_STEPS",
-    "EXPLORE_MAX_T_END",
-    "EXPLORE_MAX_ADAPTIVE_WORK",
-    "Exploration",
-    "explore",
-    "depends_on",
-    "state_at",
-    "t_end_for_rotation",
-    "band_deviation",
-]
+__all__ = ["explore", "Exploration", "state_at", "t_end_for_rotation", "band_deviation",
+           "depends_on"]
 
 #: The parameters a curve family may vary.
 FAMILY_PARAMETERS = ("theta0", "phi", "h")

@@ -17,7 +17,7 @@ from .._analysis.measures import classify
 from .._solving.presets import get_preset
 from .._solving.solve import solve, solve_batch
 
-__all__ = ["ITEMS", "reproduce", "table1", "format_table1", "PAPER_DT"]
+__all__ = ["reproduce"]
 
 #: The paper's Euler step (section 4) [s].
 PAPER_DT = 2.0e-5

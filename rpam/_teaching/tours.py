@@ -34,24 +34,8 @@ from .._solving.presets import PRESETS
 from .._solving.solve import DEFAULTS
 from .._solving.validate import ParameterError
 
-__all__ = [
-    "TOURS",
-    "Tour",
-    "TourStep",
-    "ClaimSpec",
-    "Claim",
-    "TourError",
-    "CLAIM_KINDS",
-    "ALLOWED_DIGITS",
-    "load_tours",
-    "get_tour",
-    "step_parameters",
-    "step_explore_kwargs",
-    "explore_step",
-    "evaluate",
-    "evaluate_tour",
-    "template_digits",
-]
+__all__ = ["TOURS", "Tour", "TourStep", "ClaimSpec", "Claim", "TourError", "get_tour", "load_tours",
+           "evaluate", "evaluate_tour", "step_parameters", "step_explore_kwargs", "explore_step"]
 
 #: Digits a template may contain outside its placeholders: figure names ("Fig 2b"),
 #: equation numbers ("(28)", "(34b)") and section numbers ("§4.4"). Every other number
