@@ -53,7 +53,7 @@ BARE_APP = textwrap.dedent("""
 NODELAY_BOKEH = textwrap.dedent("""
     import sys
     sys.path[:0] = [{app!r}, {root!r}]  # the explorer's package, and rpam next to it
-    from rpam_explorer.nodelay import apply_nodelay
+    from rpam_explorer.patches.nodelay import apply_nodelay
     apply_nodelay()
     from bokeh.command.bootstrap import main
     main(["bokeh", *sys.argv[1:]])

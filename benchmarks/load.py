@@ -144,7 +144,7 @@ def reap_wait_s():
     counts the garbage of the last sessions reaped (seen: +40 MB in one reading, gone in
     the next)."""
     sys.path[:0] = [str(ROOT / "app"), str(ROOT)]  # the explorer's package, and rpam next to it
-    from rpam_explorer.gcpolicy import COLLECT_DELAY_S
+    from rpam_explorer.serving.gcpolicy import COLLECT_DELAY_S
     from rpam_explorer.serving import CHECK_UNUSED_MS, UNUSED_LIFETIME_MS
 
     return (CHECK_UNUSED_MS + UNUSED_LIFETIME_MS) / 1000 + COLLECT_DELAY_S + 2.0

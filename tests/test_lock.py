@@ -21,7 +21,7 @@ LOCK = ROOT / "constraints.txt"
 sys.path.insert(0, str(ROOT / "app"))
 pytest.importorskip("panel")
 
-from rpam_explorer.workarounds import CHECKED_ON  # noqa: E402
+from rpam_explorer.patches.workarounds import CHECKED_ON  # noqa: E402
 
 #: The modules whose workarounds CHECKED_ON must cover.
 WORKAROUND_MODULES = ("workarounds", "defaults", "synced", "modifiers", "unvalidated", "offline", "closed",

@@ -21,26 +21,28 @@ from panel.io.state import set_curdoc
 
 import rpam
 
-from . import browser, faults, gcpolicy, query
-from .calibration_view import CalibrationView
-from .controls import Controls
-from .curves import CurvesView, preset_caption
-from .data_view import DataView
-from .element_view import ElementView
-from .lockmap_view import LockMapView
-from .notebook import ExplorerTabs
-from .plots import MODEL_ORDER
+from . import faults, query
+from .patches import browser
+from .patches.notebook import ExplorerTabs
+from .patches.workarounds import drop_links, served
+from .serving import gcpolicy
+from .serving.turns import servable_in_parts
 from .state import (CURSOR_STEPS, DEFAULT_VALUES, INPUTS, RESET, VIEW_SETTINGS, SessionState,
                     control_of, explore_kwargs, models_of)
 from .steps import Steps
-from .turns import servable_in_parts
-from .workarounds import drop_links, served
+from .views.calibration import CalibrationView
+from .views.controls import Controls
+from .views.curves import CurvesView, preset_caption
+from .views.data import DataView
+from .views.element import ElementView
+from .views.lockmap import LockMapView
+from .views.plots import MODEL_ORDER
 
 log = logging.getLogger(__name__)
 
 #: The Exploration of the default settings, solved once per process and handed to every
 #: session that opens with them (a class opening the link): rpam's results are immutable
-#: (frozen, with read-only mappings and arrays; tests/test_app.py), so no session can change
+#: (frozen, with read-only mappings and arrays; tests/app/test_explorer.py), so no session can change
 #: what another is shown. Any other settings are solved per session, as always.
 _SHARED = {}
 

@@ -13,7 +13,7 @@ import param
 import rpam
 
 from . import query
-from .plots import MODEL_ORDER
+from .views.plots import MODEL_ORDER
 
 #: Models shown when a session opens.
 DEFAULT_MODELS = ["double-shearing", "revised-double-shearing", "cosserat", "coaxial", "free-rotating"]

@@ -1,6 +1,6 @@
 """Start and stop the served explorer the way the README and the Dockerfile start it
 (``python -m app.serve``, the one serve module), on a free port. Used by the browser tests'
-conftest and by tests/test_app_serve.py (loaded by path, under a name of its own)."""
+conftest and by tests/app/test_serve.py (loaded by path, under a name of its own)."""
 
 from __future__ import annotations
 

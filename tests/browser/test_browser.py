@@ -320,7 +320,7 @@ def test_updates_repaint_without_rebuilding_legends_or_styles(page, server):
     # Two browser-side costs of each update, removed (benchmarks/latency.py measures the time):
     # Bokeh rebuilt both legends (one new canvas per item) when any plotted source changed,
     # and rewrote ~90 <style> texts per repaint with the text they already had.
-    from rpam_explorer.browser import MARK
+    from rpam_explorer.patches.browser import MARK
 
     open_page(page, server)
     page.wait_for_timeout(500)

@@ -1,0 +1,232 @@
+"""The explorer's curves view: the strain circle, θ_T against θ_D and i with the ±φ/2 band
+(three Bokeh figures updated in place, plots.py), the time cursor, the readouts of the
+averaged i, and the paper's presets.
+
+It shows the last good :class:`rpam.Exploration` it was handed; every number comes from it
+(or from :func:`rpam.state_at` for the cursor).
+"""
+
+from __future__ import annotations
+
+import html
+
+import panel as pn
+
+import rpam
+
+from ..patches import panes
+from ..patches.workarounds import one_message
+from ..steps import Steps
+from .controls import TOP_MESSAGES
+from .plots import Figures, family_text
+from .tours import TourPanel
+from .volume_plot import VolumeFigure, has_volume
+
+#: Presets offered (the paper's figure set-ups of rpam.PRESETS), in the paper's order.
+PRESET_NAMES = ("fig1", "fig2a", "fig2b", "fig3", "fig4a", "fig4b", "fig5")
+#: Width of each preset's button [px].
+PRESET_WIDTH = 58
+
+
+class PresetButtons(pn.widgets.RadioButtonGroup):
+    """Panel's group of buttons with none pressed until one is: Panel's presses the first
+    when made without a value, unless the class allows none (its ``_allows_none``, as
+    Panel's AutocompleteInput does; tests/app/test_explorer.py checks that a fresh session's has
+    none)."""
+
+    _allows_none = True
+
+
+def _fmt(v):
+    return f"{v:.6g}"
+
+
+def paragraph(text):
+    """Plain text as one HTML paragraph (escaped)."""
+    return f"<p>{html.escape(text)}</p>"
+
+
+def preset_caption(p):
+    """One line under the preset buttons: the figure, what it shows, and where it is checked."""
+    sec = html.escape(str(p.get("section", "")))
+    return (f"<p><strong>{html.escape(p['title'])}</strong> — {html.escape(p['caption'])}. "
+            f"(Paper §{sec}; see <code>REPRODUCTION.md</code> §{sec}.)</p>")
+
+
+class CurvesView(Steps):
+    """The curves of one session, with its readouts and preset buttons."""
+
+    def _made(self, apply_preset, apply_settings=None, shown=None):
+        # shown: (view, t, x_axis) that the first plots() will show, if known: the figures
+        # are then copied already showing it, and that first plots() leaves them as they are
+        self.figures = Figures.copied(shown)
+        self._shown = shown
+        yield
+        self._presets = None
+        self.tours = TourPanel(apply_settings, self._place_tour) if apply_settings is not None else None
+        self.volume = None  # the eps_v plot, built the first time a view has chi > 0
+        self._volume_row = None  # its row, then (after the curves' rows)
+        self._main = None  # the main column, once laid out
+        self.notes = panes.Alert("", alert_type="warning", visible=False, margin=(0, 10),
+                                 css_classes=["rpam-notes"])
+        # the text is HTML we write (escaped), not Markdown: rendering Markdown is ~1 ms of
+        # each change on the server, and half of one of each session's opening per pane
+        self.caption = panes.HTML("", css_classes=["rpam-caption"], margin=(0, 10))
+        # the averaged i of every curve, then what was solved (one pane: :meth:`text`)
+        self.readout = panes.HTML("", css_classes=["rpam-readout"], margin=(0, 10), width=420)
+        self.cursor_readout = panes.HTML("", css_classes=["rpam-cursor"], margin=(0, 10))
+        self._present = False
+        # the presets: one group of buttons (one Bokeh model, not seven), the one pressed
+        # showing the preset the settings are, until a setting is changed (:meth:`show_preset`)
+        self._apply_preset = apply_preset
+        self._showing = False
+        self.presets = PresetButtons(
+            options={rpam.PRESETS[n]["title"]: n for n in PRESET_NAMES}, value=None,
+            width=PRESET_WIDTH * len(PRESET_NAMES), margin=(2, 2), css_classes=["rpam-presets"])
+        self.presets.param.watch(self._on_preset, "value")
+        one_message(self.presets)
+
+    def _on_preset(self, event):
+        if not self._showing and event.new is not None:
+            self._apply_preset(event.new)  # which presses its button, or none if it failed
+
+    def show_preset(self, name):
+        """Press the button of preset ``name`` (None: none), without applying it."""
+        if self.presets.value != name:
+            self._showing = True
+            try:
+                self.presets.value = name
+            finally:
+                self._showing = False
+
+    def _place_tour(self, area):
+        if self._presets is not None:  # else panel() places it when the page is laid out
+            self._presets.append(area)
+
+    # --- updates ----------------------------------------------------------------------------
+    def plots(self, view, t, x_axis):
+        """New data for every figure and the cursor markers at time ``t`` [s]."""
+        shown, self._shown = self._shown, None
+        if shown is None or shown[0] is not view or (shown[1], shown[2]) != (t, x_axis):
+            self.figures.update(view, x_axis)
+            self.figures.update_cursor(view, t, x_axis)
+        show = has_volume(view)
+        if show and self.volume is None:
+            self.volume = VolumeFigure()
+            self._volume_row = pn.Row(panes.Figure(self.volume.fig, sizing_mode="stretch_width"),
+                                      sizing_mode="stretch_width", visible=False)
+            if self._main is not None:
+                self._main.append(self._volume_row)
+        if self.volume is not None:
+            self.volume.update(view)
+            self._volume_row.visible = show and not self._present
+
+    def drawn(self):
+        """The first solve is over: every later plots() draws, whatever it is given."""
+        self._shown = None
+
+    def cursor(self, view, t, x_axis):
+        self.figures.update_cursor(view, t, x_axis)
+        self.cursor_text(view, t)
+
+    def text(self, view, t):
+        """The readouts of ``view``: the averaged i of every curve, notes, status, cursor."""
+        lo, hi = view.params["window"]
+        items = []
+        for m, rows in view.mean_i.items():
+            title = rpam.MODELS[m].title
+            for value, mean, msg in rows:
+                who = title if value is None else f"{title}, {family_text(view.family, value)}"
+                if mean is not None:
+                    items.append(f"{who}: ⟨i⟩ = {mean:.4f}°")
+                elif m != "free-rotating":
+                    items.append(f"{who}: no average — {msg}")
+        if not view.mean_i:
+            items.append("no model shown")
+        status = paragraph(
+            f"Solved: t_end = {_fmt(view.params['t_end'])} s, "
+            f"{sum(len(b) for b in view.curves.values())} curve(s), "
+            f"total rotation of θ_D {float(rpam.rotation_of(view.flow)[-1]):.6g}°."
+        )
+        self.readout.object = (
+            f"<p><strong>Averaged i over {lo:g}°–{hi:g}° of rotation</strong> (rpam.window_mean_i)</p>"
+            "<ul>" + "".join(f"<li>{html.escape(x)}</li>" for x in items) + "</ul>" + status)
+        notes = "\n\n".join(view.notes)
+        self.notes.object = notes
+        self.notes.visible = bool(notes) and not self._present  # the plots carry a short note
+        self.cursor_text(view, t)
+
+    def cursor_text(self, view, t):
+        s = rpam.state_at(view.flow, t)
+        self.cursor_readout.object = paragraph(
+            f"t = {s['t']:.4g} s, θ_D = {s['theta_D']:.4g}°, θ_E = {s['theta_E']:.4g}°, "
+            f"E = ({s['E_alpha']:.4g}, {s['E_beta']:.4g}), D = ({s['D_alpha']:.4g}, {s['D_beta']:.4g}) 1/s"
+        )
+
+    def release(self):
+        self.figures.release()
+
+    # --- layout -----------------------------------------------------------------------------
+    def panel(self, controls, sidebar):
+        """The curves tab's main column (the sidebar beside it is ``sidebar``)."""
+        w, m = controls.widgets, controls.messages
+        f = self.figures
+        self._sidebar = sidebar
+        self._title = panes.HTML("<h2>RPAM explorer — Jiang &amp; Harris, double-shearing type models</h2>",
+                                 margin=(0, 10))
+        self._panes = {name: panes.Figure(fig, sizing_mode="stretch_width")
+                       for name, fig in (("strain", f.strain), ("theta", f.theta), ("dev", f.dev))}
+        self._rows = (pn.Row(sizing_mode="stretch_width"), pn.Row(sizing_mode="stretch_width"))
+        self.show_controls = pn.widgets.Toggle(label="Controls", value=True, width=90,
+                                               css_classes=["rpam-show-controls"])
+        self.show_controls.param.watch(lambda e: setattr(self._sidebar, "visible", e.new), "value")
+        one_message(self.show_controls)
+        presets = pn.Column(
+            # a Row that wraps (Panel's FlexBox is a ReactiveHTML: a template compiled and
+            # its stylesheets for every session, 4 % of a session's build in-process)
+            pn.Row(panes.HTML("<b>Presets — the paper's figures:</b>", margin=(0, 10)),
+                   self.presets, *([self.tours.button] if self.tours else []),
+                   w["layout"], self.show_controls,
+                   styles={"flex-wrap": "wrap", "align-items": "center"}, sizing_mode="stretch_width"),
+            self.caption, *([self.tours.area] if self.tours and self.tours.area is not None else []),
+        )
+        self._presets = presets
+        tops = [m[c] for c in TOP_MESSAGES if c in m]  # those made before the layout
+        main = pn.Column(
+            self._title, presets, *tops, self.notes,
+            pn.Row(w["cursor"], pn.Column(w["x_axis"], self.cursor_readout)),  # the player has its title
+            *self._rows, *([self._volume_row] if self._volume_row is not None else []),
+            sizing_mode="stretch_width",
+        )
+        self._main = main
+
+        def place_top(c, pane):  # one made later: after the preset bar, "other" after "url"
+            anchor = m["url"] if c == "other" and "url" in m else presets
+            main.insert(main.objects.index(anchor) + 1, pane)
+
+        controls.place_top = place_top
+        return main
+
+    def presets_layouts(self):
+        """The layouts of the preset bar, each before those inside it (once laid out)."""
+        return [self._presets, self._presets[0]]
+
+    def arrange(self, layout):
+        """``"full"``: the strain circle and θ_T–θ_D above, i and the readouts below.
+        ``"presentation"`` (a 1280×720 projector): θ_T–θ_D and i side by side in larger type,
+        the controls folded away (the Controls button shows them)."""
+        p, top, bottom = self._panes, *self._rows
+        present = layout == "presentation"
+        if present:
+            top.objects, bottom.objects = [p["theta"], p["dev"]], []
+        else:
+            top.objects, bottom.objects = [p["strain"], p["theta"]], [p["dev"], self.readout]
+        self._present = present
+        if self.volume is not None:
+            self._volume_row.visible = not present and bool(self.volume.src.data["xs"])
+        self._title.visible = not present
+        self.caption.visible = not present
+        self.notes.visible = bool(self.notes.object) and not present
+        if self.show_controls.value == present:
+            self.show_controls.value = not present
+        self.figures.present(present)
