@@ -89,7 +89,7 @@ def run(args):
     if args.output:
         out.to_csv(args.output)
     if args.png:
-        from .._fitting.fit import plot_fit
+        from .._plotting.fit import plot_fit
         from .._plotting.figures import save_png
 
         try:
