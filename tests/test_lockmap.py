@@ -323,7 +323,8 @@ def test_cli_bad_input_exits_2_with_one_line(args, name, capsys):
 
 
 def test_plot_lock_map_with_markers(tmp_path):
-    from rpam._plotting.lockmap import plot_lock_map, save_png
+    from rpam._plotting.figures import save_png
+    from rpam._plotting.lockmap import plot_lock_map
 
     m = rpam.lock_map((-2.0, 2.0), (0.0, 1.0), n=(21, 6))
     pts = [rpam.where("revised-double-shearing", phi=35, h=2.0), rpam.where("double-shearing", phi=20)]

@@ -64,7 +64,8 @@ def run(args):
         sys.stdout.write(m.to_csv())
         sys.stdout.flush()
     if args.png:
-        from .._plotting.lockmap import plot_lock_map, save_png
+        from .._plotting.figures import save_png
+        from .._plotting.lockmap import plot_lock_map
 
         save_png(plot_lock_map(m), args.png)
     return 0

@@ -1,15 +1,15 @@
 """Static figures (matplotlib, Agg: no display needed) of results, Table 1 and the calibration.
 
 Each function takes results and returns a :class:`matplotlib.figure.Figure` built without
-pyplot (no global state); :func:`save_png` writes one through a temporary name.
+pyplot (no global state); :func:`save_png` writes one atomically (``write_atomic``).
 Angles in degrees, times in seconds.  matplotlib is the ``plot`` extra: ``pip install rpam[plot]``.
 """
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
+
+from .._solving.result import write_atomic
 
 __all__ = [
     "plot_theta_T",
@@ -28,13 +28,14 @@ def _wrap(title, width=80):
     return "\n".join(textwrap.wrap(title, width))
 
 
-def _figure(size=_SIZE, ncols=1):
+def _figure(size=_SIZE, ncols=1, nrows=1, **subplots):
+    """A Figure (no pyplot) and its axes, ``fig.subplots(nrows, ncols, **subplots)``."""
     try:
         from matplotlib.figure import Figure
     except ImportError as exc:  # pragma: no cover - depends on the install
         raise ImportError("rpam's figures need matplotlib: pip install 'rpam[plot]'") from exc
     fig = Figure(figsize=size, layout="constrained")
-    axes = fig.subplots(1, ncols)
+    axes = fig.subplots(nrows, ncols, **subplots)
     return fig, axes
 
 
@@ -201,16 +202,6 @@ def plot_calibration(grid, *, title=None):
 
 
 def save_png(fig, path, dpi=100):
-    """Write ``fig`` as PNG to ``path`` through a temporary name in the same folder."""
-    path = os.fspath(path)
-    tmp = os.path.join(os.path.dirname(os.path.abspath(path)), f".{os.path.basename(path)}.{os.getpid()}.tmp.png")
-    try:
-        fig.savefig(tmp, dpi=dpi, format="png")
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    return path
+    """Write ``fig`` as PNG to ``path`` through :func:`rpam._solving.result.write_atomic` (a
+    temporary file in the same folder, fsynced, then renamed; an error names ``path``)."""
+    return write_atomic(path, lambda fh: fig.savefig(fh, dpi=dpi, format="png"), binary=True, suffix=".png")

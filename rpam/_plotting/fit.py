@@ -8,6 +8,7 @@ matplotlib is the ``plot`` extra: ``pip install rpam[plot]``.
 from __future__ import annotations
 
 from .._fitting.fit import Comparison
+from .figures import _figure
 
 __all__ = ["plot_fit"]
 
@@ -29,7 +30,7 @@ def plot_fit(fit_or_comparison, *, title=None):
     """
     fits = list(fit_or_comparison.fits) if isinstance(fit_or_comparison, Comparison) else [fit_or_comparison]
     d = fits[0].data
-    fig, (ax, axr) = _two_rows()
+    fig, (ax, axr) = _figure((7.0, 6.0), nrows=2, sharex=True, height_ratios=[3, 1])
     sym = "θ_T" if d.kind == "theta_T" else "i"
     if d.sigma is not None:
         ax.errorbar(d.t, d.values, yerr=d.sigma, fmt=".", ms=3, lw=0.5, color="0.3", label="data")
@@ -48,13 +49,3 @@ def plot_fit(fit_or_comparison, *, title=None):
     axr.set_ylabel("residual [deg] (mod 180)")
     ax.set_title(title or f"{d.source}: {d.n} points")
     return fig
-
-
-def _two_rows():
-    try:
-        from matplotlib.figure import Figure
-    except ImportError as exc:  # pragma: no cover - depends on the install
-        raise ImportError("rpam's figures need matplotlib: pip install 'rpam[plot]'") from exc
-    fig = Figure(figsize=(7.0, 6.0), layout="constrained")
-    axes = fig.subplots(2, 1, sharex=True, height_ratios=[3, 1])
-    return fig, axes

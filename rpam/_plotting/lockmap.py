@@ -6,11 +6,11 @@ matplotlib is the ``plot`` extra: ``pip install rpam[plot]``.
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 
-__all__ = ["plot_lock_map", "save_png"]
+from .figures import _figure
+
+__all__ = ["plot_lock_map"]
 
 
 def plot_lock_map(lmap, *, points=(), title=None, size=(7.0, 4.8)):
@@ -30,12 +30,7 @@ def plot_lock_map(lmap, *, points=(), title=None, size=(7.0, 4.8)):
     -------
     matplotlib.figure.Figure
     """
-    try:
-        from matplotlib.figure import Figure
-    except ImportError as exc:  # pragma: no cover - depends on the install
-        raise ImportError("rpam's figures need matplotlib: pip install 'rpam[plot]'") from exc
-    fig = Figure(figsize=size, layout="constrained")
-    ax = fig.subplots()
+    fig, ax = _figure(size)
     a, b = lmap.a, lmap.b
     mesh = ax.pcolormesh(a, b, lmap.rho, shading="nearest", cmap="viridis",
                          vmin=0.0, vmax=max(1.0, float(np.nanmax(lmap.rho))))
@@ -70,20 +65,3 @@ def plot_lock_map(lmap, *, points=(), title=None, size=(7.0, 4.8)):
                  f"{lmap.window[0]:g}–{lmap.window[1]:g}° of rotation, θ_T⁰ = {lmap.theta0:g}°",
                  fontsize=8)
     return fig
-
-
-def save_png(fig, path, dpi=100):
-    """Write ``fig`` as PNG to ``path`` through a temporary name in the same folder."""
-    path = os.fspath(path)
-    tmp = os.path.join(os.path.dirname(os.path.abspath(path)),
-                       f".{os.path.basename(path)}.{os.getpid()}.tmp.png")
-    try:
-        fig.savefig(tmp, dpi=dpi, format="png")
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    return path
