@@ -43,6 +43,34 @@ def _quadrant(p, q):
     return 3
 
 
+@_jit(inline="always")
+def _forcing_step(b, ct, st, ch, sh):
+    """f = 1 - b cos tau at the start, middle and end of one step, from (cos, sin) of tau at
+    its start by rotation through half a step (ch, sh: cos, sin of it); also (cos, sin) at
+    its end. One cos/sin per call of a kernel, not per stage."""
+    f0 = 1.0 - b * ct
+    ct, st = ct * ch - st * sh, st * ch + ct * sh
+    fm = 1.0 - b * ct
+    ct, st = ct * ch - st * sh, st * ch + ct * sh
+    f1 = 1.0 - b * ct
+    return f0, fm, f1, ct, st
+
+
+@_jit(inline="always")
+def _rk4_linear(p, q, a, f0, fm, f1, hstep):
+    """One RK4 step of the linear system (p, q)' = K(tau) (p, q),
+    K = [[0, (a - f)/2], [(a + f)/2, 0]], with f at the step's start, middle and end."""
+    c0, d0 = 0.5 * (a - f0), 0.5 * (a + f0)
+    cm, dm = 0.5 * (a - fm), 0.5 * (a + fm)
+    c1, d1 = 0.5 * (a - f1), 0.5 * (a + f1)
+    k1p, k1q = c0 * q, d0 * p
+    k2p, k2q = cm * (q + 0.5 * hstep * k1q), dm * (p + 0.5 * hstep * k1p)
+    k3p, k3q = cm * (q + 0.5 * hstep * k2q), dm * (p + 0.5 * hstep * k2p)
+    k4p, k4q = c1 * (q + hstep * k3q), d1 * (p + hstep * k3p)
+    return (p + hstep / 6.0 * (k1p + 2.0 * k2p + 2.0 * k3p + k4p),
+            q + hstep / 6.0 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q))
+
+
 @_jit()
 def monodromy(a, b, n):
     """Monodromy matrix of the linear system over one period, by RK4 with n steps.
@@ -60,29 +88,9 @@ def monodromy(a, b, n):
     ch, sh = math.cos(0.5 * hstep), math.sin(0.5 * hstep)
     ct, st = 1.0, 0.0
     for k in range(n):
-        f0 = 1.0 - b * ct
-        ct, st = ct * ch - st * sh, st * ch + ct * sh
-        fm = 1.0 - b * ct
-        ct, st = ct * ch - st * sh, st * ch + ct * sh
-        f1 = 1.0 - b * ct
-        # K(tau) = [[0, (a - f)/2], [(a + f)/2, 0]]
-        c0, d0 = 0.5 * (a - f0), 0.5 * (a + f0)
-        cm, dm = 0.5 * (a - fm), 0.5 * (a + fm)
-        c1, d1 = 0.5 * (a - f1), 0.5 * (a + f1)
-        # column 1
-        k1p, k1q = c0 * q1, d0 * p1
-        k2p, k2q = cm * (q1 + 0.5 * hstep * k1q), dm * (p1 + 0.5 * hstep * k1p)
-        k3p, k3q = cm * (q1 + 0.5 * hstep * k2q), dm * (p1 + 0.5 * hstep * k2p)
-        k4p, k4q = c1 * (q1 + hstep * k3q), d1 * (p1 + hstep * k3p)
-        p1 += hstep / 6.0 * (k1p + 2.0 * k2p + 2.0 * k3p + k4p)
-        q1 += hstep / 6.0 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q)
-        # column 2
-        k1p, k1q = c0 * q2, d0 * p2
-        k2p, k2q = cm * (q2 + 0.5 * hstep * k1q), dm * (p2 + 0.5 * hstep * k1p)
-        k3p, k3q = cm * (q2 + 0.5 * hstep * k2q), dm * (p2 + 0.5 * hstep * k2p)
-        k4p, k4q = c1 * (q2 + hstep * k3q), d1 * (p2 + hstep * k3p)
-        p2 += hstep / 6.0 * (k1p + 2.0 * k2p + 2.0 * k3p + k4p)
-        q2 += hstep / 6.0 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q)
+        f0, fm, f1, ct, st = _forcing_step(b, ct, st, ch, sh)
+        p1, q1 = _rk4_linear(p1, q1, a, f0, fm, f1, hstep)  # column 1
+        p2, q2 = _rk4_linear(p2, q2, a, f0, fm, f1, hstep)  # column 2
         nq = _quadrant(p1, q1)
         d = (nq - quad) % 4
         if d == 1:
@@ -245,11 +253,7 @@ def _advance(u, s, a, b, tau, hstep, n):
     ch, sh = math.cos(0.5 * hstep), math.sin(0.5 * hstep)
     ct, st = math.cos(tau), math.sin(tau)
     for k in range(n):
-        f0 = 1.0 - b * ct
-        ct, st = ct * ch - st * sh, st * ch + ct * sh
-        fm = 1.0 - b * ct
-        ct, st = ct * ch - st * sh, st * ch + ct * sh
-        f1 = 1.0 - b * ct
+        f0, fm, f1, ct, st = _forcing_step(b, ct, st, ch, sh)
         k1 = _rate(u, a, f0)
         u2 = u + 0.5 * hstep * k1
         k2 = _rate(u2, a, fm)
@@ -361,20 +365,8 @@ def _advance_linear(p, q, psi, a, b, tau, hstep, n):
     ct, st = math.cos(tau), math.sin(tau)
     acc = 0.5 * psi
     for k in range(n):
-        f0 = 1.0 - b * ct
-        ct, st = ct * ch - st * sh, st * ch + ct * sh
-        fm = 1.0 - b * ct
-        ct, st = ct * ch - st * sh, st * ch + ct * sh
-        f1 = 1.0 - b * ct
-        c0, d0 = 0.5 * (a - f0), 0.5 * (a + f0)
-        cm, dm = 0.5 * (a - fm), 0.5 * (a + fm)
-        c1, d1 = 0.5 * (a - f1), 0.5 * (a + f1)
-        k1p, k1q = c0 * q, d0 * p
-        k2p, k2q = cm * (q + 0.5 * hstep * k1q), dm * (p + 0.5 * hstep * k1p)
-        k3p, k3q = cm * (q + 0.5 * hstep * k2q), dm * (p + 0.5 * hstep * k2p)
-        k4p, k4q = c1 * (q + hstep * k3q), d1 * (p + hstep * k3p)
-        pn = p + hstep / 6.0 * (k1p + 2.0 * k2p + 2.0 * k3p + k4p)
-        qn = q + hstep / 6.0 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q)
+        f0, fm, f1, ct, st = _forcing_step(b, ct, st, ch, sh)
+        pn, qn = _rk4_linear(p, q, a, f0, fm, f1, hstep)
         psi += math.atan2(p * qn - q * pn, p * pn + q * qn)
         r = 1.0 / math.sqrt(pn * pn + qn * qn)
         p, q = pn * r, qn * r
