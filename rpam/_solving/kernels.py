@@ -160,6 +160,22 @@ def _dp_error(hh, f1, f3, f4, f5, f6, f7):
 
 
 @_jit(inline="always")
+def _dp_first_step(f1, t_out):
+    """The first trial step: 1e-3 rad of turn at the starting rate f1, at most 1% of the span."""
+    h = 1e-3 / max(abs(f1), 1e-3)
+    span = t_out[t_out.shape[0] - 1] - t_out[0]
+    if h > 0.01 * span:
+        h = 0.01 * span
+    return h
+
+
+@_jit(inline="always")
+def _dp_scaled_error(hh, y, y5, f1, f3, f4, f5, f6, f7, rtol, atol):
+    """The local error estimate over its tolerance atol + rtol max(|y|, |y5|): accept at <= 1."""
+    return abs(_dp_error(hh, f1, f3, f4, f5, f6, f7)) / (atol + rtol * max(abs(y), abs(y5)))
+
+
+@_jit(inline="always")
 def _dp_grow(e):
     """Step factor after an accepted step of scaled error e <= 1."""
     return 5.0 if e == 0.0 else min(5.0, max(0.2, 0.9 * e ** -0.2))
@@ -171,6 +187,14 @@ def _dp_shrink(e):
     return max(0.2, 0.9 * e ** -0.2)
 
 
+# The two Dormand-Prince drivers (dopri5_kernel for the analytic flows, dopri5_pieces_kernel
+# for piecewise-linear rates) share the tableau, the error norm, the first step and the step
+# factors above; their stepping loops stay apart. A single loop would take the right-hand side
+# as a first-class function (or one rate function branching on the flow kind inside every
+# stage), and the piecewise driver's extra level (no step crosses a piece boundary, each piece
+# starts from its own rate, no first-same-as-last across a kink, its own step count check)
+# would become branches in the analytic loop that benchmarks/euler.py times; the loops are
+# kept as they are, bit for bit (tests/test_bitwise.py), rather than merged at that cost.
 @_jit()
 def dopri5_kernel(flow, p0, p1, coef, theta0, t_out, rtol, atol, max_steps):
     """Dormand-Prince 5(4) with error control, stepping exactly onto every output time.
@@ -196,10 +220,7 @@ def dopri5_kernel(flow, p0, p1, coef, theta0, t_out, rtol, atol, max_steps):
         out[k, 0] = y
         f1 = _rate(flow, p0, p1, c, t, y)
         nfev += 1
-        h = 1e-3 / max(abs(f1), 1e-3)
-        span = t_out[n_out - 1] - t_out[0]
-        if h > 0.01 * span:
-            h = 0.01 * span
+        h = _dp_first_step(f1, t_out)
         j = 1
         steps = 0
         while j < n_out:
@@ -218,9 +239,7 @@ def dopri5_kernel(flow, p0, p1, coef, theta0, t_out, rtol, atol, max_steps):
             t_new = target if landing else t + hh
             f7 = _rate(flow, p0, p1, c, t_new, y5)
             nfev += 6
-            err = _dp_error(hh, f1, f3, f4, f5, f6, f7)
-            scale = atol + rtol * max(abs(y), abs(y5))
-            e = abs(err) / scale
+            e = _dp_scaled_error(hh, y, y5, f1, f3, f4, f5, f6, f7, rtol, atol)
             if e <= 1.0:
                 t = t_new
                 y = y5
@@ -309,10 +328,7 @@ def dopri5_pieces_kernel(seg_t, ra, rb, coef, theta0, t_out, rtol, atol, max_ste
         out[k, 0] = y
         f1 = _piece_rate(seg_t, ra, rb, 0, c, t, y)
         nfev += 1
-        h = 1e-3 / max(abs(f1), 1e-3)
-        span = t_out[n_out - 1] - t_out[0]
-        if h > 0.01 * span:
-            h = 0.01 * span
+        h = _dp_first_step(f1, t_out)
         j = 1
         steps = 0
         p = 0
@@ -333,9 +349,7 @@ def dopri5_pieces_kernel(seg_t, ra, rb, coef, theta0, t_out, rtol, atol, max_ste
                 t_new = target if landing else t + hh
                 f7 = _piece_rate(seg_t, ra, rb, p, c, t_new, y5)
                 nfev += 6
-                err = _dp_error(hh, f1, f3, f4, f5, f6, f7)
-                scale = atol + rtol * max(abs(y), abs(y5))
-                e = abs(err) / scale
+                e = _dp_scaled_error(hh, y, y5, f1, f3, f4, f5, f6, f7, rtol, atol)
                 steps += 1
                 if e <= 1.0:
                     t = t_new
