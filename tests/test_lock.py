@@ -1,8 +1,8 @@
 """The deployment's lock (constraints.txt, made by ``python tools/lock.py``) and the Panel and
-Bokeh versions every workaround was checked on (CHECKED_ON in
-app/rpam_explorer/workarounds.py): the suite runs on the lock (tests/run.sh installs with it),
-and when the installed Panel or Bokeh is not the locked one, or the lock moved on from the
-versions the workarounds were checked on, these tests fail and name what to re-check."""
+Bokeh versions every patch was checked on (PATCHES in app/rpam_explorer/patches/__init__.py):
+the suite runs on the lock (tests/run.sh installs with it), and when the installed Panel or
+Bokeh is not the locked one, or the lock moved on from the versions the patches were checked
+on, these tests fail and name what to re-check."""
 
 from __future__ import annotations
 
@@ -21,11 +21,9 @@ LOCK = ROOT / "constraints.txt"
 sys.path.insert(0, str(ROOT / "app"))
 pytest.importorskip("panel")
 
-from rpam_explorer.patches.workarounds import CHECKED_ON  # noqa: E402
+from rpam_explorer.patches import PATCHES  # noqa: E402
 
-#: The modules whose workarounds CHECKED_ON must cover.
-WORKAROUND_MODULES = ("workarounds", "defaults", "synced", "modifiers", "unvalidated", "offline", "closed",
-                      "nodelay", "browser", "turns", "copies", "pages", "panes", "hoisted")
+PATCHES_DIR = ROOT / "app" / "rpam_explorer" / "patches"
 
 
 def pins(path=None):
@@ -42,8 +40,10 @@ def pins(path=None):
 
 
 def recheck(rows, library, version):
-    return "\n".join(f"  - {c.where}: {c.what}; checked on {library} {getattr(c, library.lower())}, "
-                     f"re-run {', '.join(c.tests)}" for c in rows if getattr(c, library.lower()) != version)
+    k = ("Panel", "Bokeh").index(library)
+    return "\n".join(f"  - {p.name} ({p.where}): {p.works_around}; checked on {library} "
+                     f"{', '.join(pair[k] for pair in p.checked_on)}, re-run {', '.join(p.tests)}"
+                     for p in rows if version not in {pair[k] for pair in p.checked_on})
 
 
 def test_the_lock_says_how_it_is_made_and_pins_the_apps_whole_closure():
@@ -63,7 +63,7 @@ def test_the_lock_says_how_it_is_made_and_pins_the_apps_whole_closure():
 def test_the_installed_version_is_the_locked_one(library):
     locked = pins()[library.lower()]
     installed = importlib.metadata.version(library.lower())
-    stale = recheck(CHECKED_ON, library, installed) or f"  (none: all were checked on {library} {installed})"
+    stale = recheck(PATCHES, library, installed) or f"  (none: all were checked on {library} {installed})"
     assert installed == locked, (
         f"{library} {installed} is installed, the lock (constraints.txt) has {library} {locked}: install with "
         f"pip install -c constraints.txt ... (tests/run.sh does), or lock {installed} (python tools/lock.py) "
@@ -73,20 +73,22 @@ def test_the_installed_version_is_the_locked_one(library):
 @pytest.mark.parametrize("library", ["Panel", "Bokeh"])
 def test_every_workaround_was_checked_on_the_locked_version(library):
     locked = pins()[library.lower()]
-    stale = recheck(CHECKED_ON, library, locked)
+    stale = recheck(PATCHES, library, locked)
     assert not stale, (f"constraints.txt locks {library} {locked}; these workarounds were checked on another "
-                       f"{library}: re-run their tests on {locked}, then write {locked} in CHECKED_ON "
-                       f"(app/rpam_explorer/workarounds.py):\n{stale}")
+                       f"{library}: re-run their tests on {locked}, then write {locked} in PATCHES "
+                       f"(app/rpam_explorer/patches/__init__.py):\n{stale}")
 
 
-def test_the_table_names_real_workarounds_and_real_tests():
-    for c in CHECKED_ON:
-        module, _, name = c.where.partition(":")
-        assert hasattr(importlib.import_module(module), name), c.where
-        assert c.tests, c.where
-        for test in c.tests:
+def test_the_registry_names_real_patches_and_real_tests():
+    for p in PATCHES:
+        module, _, name = p.where.partition(":")
+        module = module if module.startswith("rpam_explorer.") else f"rpam_explorer.patches.{module}"
+        assert hasattr(importlib.import_module(module), name), p.where
+        assert p.tests and p.upstream and p.touches and p.checked_on, p.name
+        for test in p.tests:
             path, _, func = test.partition("::")
             assert (ROOT / path).exists(), test
             assert re.search(rf"^def {re.escape(func)}\(", (ROOT / path).read_text(), re.M), test
-    covered = {c.where.split(":")[0].rsplit(".", 1)[1] for c in CHECKED_ON}
-    assert covered >= set(WORKAROUND_MODULES), set(WORKAROUND_MODULES) - covered
+    covered = {p.where.split(":")[0] for p in PATCHES}
+    modules = {f.stem for f in PATCHES_DIR.glob("*.py") if f.stem != "__init__"}
+    assert covered >= modules, modules - covered

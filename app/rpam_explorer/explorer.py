@@ -21,7 +21,7 @@ from panel.io.state import set_curdoc
 
 import rpam
 
-from . import faults, query
+from . import compat, faults, query
 from .patches import browser
 from .patches.notebook import ExplorerTabs
 from .patches.workarounds import drop_links, served
@@ -63,6 +63,7 @@ class Explorer(Steps, pn.viewable.Viewer):
 
     def _made(self, session_args=None, **params):
         """The work of building the explorer, pausing (``yield``) between its parts."""
+        compat.check()  # one line (compat.UnsupportedVersions) outside the supported versions
         pn.viewable.Viewer.__init__(self, **params)
         self.state = SessionState()
         self._view = None  # the last good rpam.Exploration

@@ -30,5 +30,10 @@ if (cls && cls.prototype._update && !cls.prototype._update.{MARK}) {{
 
 
 def install(doc):
-    """Send the hook with ``doc`` (runs in the browser once the document is ready)."""
+    """Send the hook with ``doc`` (runs in the browser once the document is ready); nothing
+    where the patch is not in use (patches.active("browser"))."""
+    from . import active
+
+    if not active("browser"):
+        return
     doc.js_on_event("document_ready", CustomJS(code=SAME_TEXT_SKIP))

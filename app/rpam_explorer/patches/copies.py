@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import logging
 from collections import defaultdict
 
 import numpy as np
@@ -37,6 +38,10 @@ from bokeh.core.property.singletons import Intrinsic, Undefined
 from bokeh.core.property.wrappers import PropertyValueContainer
 from bokeh.model import Model
 from bokeh.util.dataclasses import Unspecified
+
+from . import active
+
+log = logging.getLogger(__name__)
 
 #: False: every session makes its figures afresh (the tests compare both ways).
 ENABLED = True
@@ -58,18 +63,26 @@ class NotCopyable(TypeError):
 
 def copied(key, make, keep=None):
     """A copy (:func:`copy_models`) of the object ``make()`` returns, made once per process
-    for ``key``; with :data:`ENABLED` false, ``make()`` itself. ``keep``: an object kept
-    alive with the template (one whose ``id`` is part of ``key``, so that the id cannot
-    name another object while the template is kept)."""
-    if not ENABLED:
+    for ``key``; ``make()`` itself where the patch is not in use (patches.active("copies"),
+    or :data:`ENABLED` false), and where the copy fails (the template is then dropped: the
+    key's later sessions make theirs afresh too). ``keep``: an object kept alive with the
+    template (one whose ``id`` is part of ``key``, so that the id cannot name another object
+    while the template is kept)."""
+    if not ENABLED or not active("copies"):
         return make()
     entry = _TEMPLATES.get(key)
+    if entry is not None and entry[0] is None:  # its copy failed once: made afresh
+        return make()
+    made = make() if entry is None else None
+    try:
+        copy = copy_models(made if entry is None else entry[0])
+    except Exception as exc:  # NotCopyable, or anything else a copy meets: the figures made
+        log.warning("figures %r made afresh: their copy failed (%s: %s)", key, type(exc).__name__, exc)
+        _TEMPLATES[key] = (None, None)
+        return made if made is not None else make()  # a template never handed out is this session's
     if entry is None:
-        template = make()
-        first = copy_models(template)  # refused here, before it is kept, if it cannot be copied
-        _TEMPLATES[key] = (template, keep)
-        return first
-    return copy_models(entry[0])
+        _TEMPLATES[key] = (made, keep)
+    return copy
 
 
 def template(key):

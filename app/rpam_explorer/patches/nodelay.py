@@ -3,7 +3,7 @@
 Bokeh's websocket handler leaves Nagle's algorithm on. Then a reply sent right after
 the previous one waits for the browser's delayed ACK (about 40 ms on Linux loopback):
 measured on a bare Bokeh page, slider -> update p50 49 ms stock against 6 ms with
-TCP_NODELAY (../shared/PERFORMANCE-NOTES.md). Tornado's public
+TCP_NODELAY (benchmarks/latency.py measures it on the explorer). Tornado's public
 ``WebSocketHandler.set_nodelay(True)``, called as each connection opens, removes it.
 
 This lives in a normal module, not in the served script: a served script runs in a

@@ -24,8 +24,11 @@ JUPYTER_DIST = "/panel-preview/static/extensions/panel/"
 
 
 def pin_notebook_resources(doc):
-    """Point ``doc``'s stylesheets at the Jupyter server when resources are inline."""
-    if doc is not None and pn.config.inline:
+    """Point ``doc``'s stylesheets at the Jupyter server when resources are inline (where the
+    patch is in use: patches.active("notebook"))."""
+    from . import active
+
+    if doc is not None and pn.config.inline and active("notebook"):
         doc._template_variables.setdefault("dist_url", JUPYTER_DIST)
 
 

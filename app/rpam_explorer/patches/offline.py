@@ -14,10 +14,15 @@ from __future__ import annotations
 
 
 def pin_local_resources(doc=None):
-    """Set the session document's ``dist_url`` to this server's Panel assets (idempotent)."""
+    """Set the session document's ``dist_url`` to this server's Panel assets (idempotent);
+    nothing where the patch is not in use (patches.active("offline"))."""
     import panel as pn
     from panel.io import resources
 
+    from . import active
+
+    if not active("offline"):
+        return None
     doc = doc if doc is not None else pn.state.curdoc
     if doc is None:
         return None

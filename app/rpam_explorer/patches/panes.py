@@ -30,6 +30,8 @@ import panel as pn
 from panel.io import remove_root
 from panel.pane.base import PaneBase
 
+from . import active
+
 
 class _Later:
     """What a pane's ``default_layout(pane, **params)`` gives here: the parameters, kept."""
@@ -49,7 +51,14 @@ class _RowLater(pn.Row):
 
 
 class LayoutWhenAsked:
-    """Mixin for a Panel pane class: its ``layout`` made the first time it is read."""
+    """Mixin for a Panel pane class: its ``layout`` made the first time it is read. Where the
+    patch is not in use (patches.active("panes")), making one makes the class's ``_stock``
+    pane instead (Panel's own)."""
+
+    def __new__(cls, *args, **kwargs):
+        if not active("panes"):
+            return cls._stock(*args, **kwargs)  # not an instance of cls: made, not made again
+        return super().__new__(cls)
 
     @property
     def layout(self):
@@ -73,27 +82,31 @@ class HTML(LayoutWhenAsked, pn.pane.HTML):
     """Panel's HTML pane, its layout made when first asked for (module docstring)."""
 
     default_layout = _RowLater
+    _stock = pn.pane.HTML
 
 
 class Markdown(LayoutWhenAsked, pn.pane.Markdown):
     """Panel's Markdown pane, its layout made when first asked for (module docstring)."""
 
     default_layout = _RowLater
+    _stock = pn.pane.Markdown
 
 
 class Alert(LayoutWhenAsked, pn.pane.Alert):
     """Panel's Alert pane, its layout made when first asked for (module docstring)."""
 
     default_layout = _RowLater
+    _stock = pn.pane.Alert
 
 
 class Bokeh(LayoutWhenAsked, pn.pane.Bokeh):
     """Panel's Bokeh pane, its layout made when first asked for (module docstring)."""
 
     default_layout = _RowLater
+    _stock = pn.pane.Bokeh
 
 
-class Figure(Bokeh):
+class _SkipsWalk:
     """A Bokeh pane for a figure of the explorer's own, whose CustomJS callbacks name no model.
 
     When Panel's Bokeh pane first shows its figure (``Bokeh._get_model``) it walks every
@@ -109,7 +122,7 @@ class Figure(Bokeh):
     a session's document is the one Panel's panes make."""
 
     def _get_model(self, doc, root=None, parent=None, comm=None):
-        if root is None or comm is not None or self.object is None:
+        if not active("figure_pane") or root is None or comm is not None or self.object is None:
             return super()._get_model(doc, root, parent, comm)
         model = self.object
         ref = root.ref["id"]
@@ -118,3 +131,14 @@ class Figure(Bokeh):
         self._models[ref] = (model, parent)
         self._design.apply_bokeh_theme_to_model(model, self.theme)
         return model
+
+
+class _StockFigure(_SkipsWalk, pn.pane.Bokeh):
+    """Panel's Bokeh pane but for the walk (where the "panes" patch is not in use)."""
+
+
+class Figure(_SkipsWalk, Bokeh):
+    """A Bokeh pane for a figure of the explorer's own (see :class:`_SkipsWalk`), its layout
+    made when first asked for."""
+
+    _stock = _StockFigure

@@ -69,7 +69,16 @@ def unvalidated():
 
 def steps_unvalidated(steps):
     """The generator ``steps`` (one part of a build per ``next``) with each part run under
-    :func:`unvalidated`, and validation as it was between two parts."""
+    :func:`unvalidated`, and validation as it was between two parts; ``steps`` itself where
+    the patch is not in use (patches.active("unvalidated"))."""
+    from . import active
+
+    if not active("unvalidated"):
+        return steps
+    return _unvalidated_steps(steps)
+
+
+def _unvalidated_steps(steps):
     try:
         while True:
             with unvalidated():

@@ -160,47 +160,30 @@ def exec_with_allocator(environ=None, execve=os.execve):
 
 
 def process_hooks():
-    """This process's fixes to Bokeh and Panel, each idempotent: TCP_NODELAY on the
-    websockets (nodelay.py), one log line for a browser that leaves mid-update
-    (closed.py; the loop handler only once a loop runs, i.e. from app.py), Bokeh's
-    immutable property defaults and three per-model lookups computed once, and its empty
-    container defaults made when first read (defaults.py), Panel's synced parameters read
-    once per model made (synced.py), Panel's design modifiers worked out once per
-    component class (modifiers.py), the sessions built one at a time after the work already
-    waiting (turns.py), the page of the kept session rendered once (pages.py), four of
-    Bokeh's and Panel's per-call imports made once (hoisted.py), and the /components guard.
-    Applied by :func:`main` and again by :func:`session`, so that ``panel serve app/app.py``
-    gets them too."""
-    from ..patches.closed import quiet_closed_connections, tolerate_detached_sessions
-    from ..patches.defaults import cache_stable_defaults
-    from ..patches.hoisted import hoist_imports
-    from ..patches.modifiers import modifiers_once_per_class
-    from ..patches.nodelay import apply_nodelay
-    from ..patches.pages import keep_pages
-    from ..patches.synced import synced_params_once
-    from ..patches.components import guard_component_route
-    from ..patches.turns import build_in_turns
+    """This process's patches of Bokeh and Panel (patches/__init__.py: each registered, used
+    only on the versions it was checked on, RPAM_PATCHES=auto|off|on), installed once per
+    process: by :func:`main`, by ``panel serve --setup`` (serving/setup.py), or else by the
+    first session (later calls return at once). Returns the decision (patches.decide)."""
+    from .. import patches
 
-    apply_nodelay()
-    cache_stable_defaults()
-    synced_params_once()
-    modifiers_once_per_class()
-    build_in_turns()
-    keep_pages()
-    hoist_imports()
-    quiet_closed_connections()
-    tolerate_detached_sessions()
-    guard_component_route()
+    return patches.install()
 
 
 def _session_setup():
-    """What a session needs before its Explorer: the process hooks (idempotent), the
-    stylesheets pinned to this server (offline.py) and Panel's settings."""
+    """What a session needs before its Explorer: the process's patches (installed once), the
+    line that says which are in use (once per process), the loop's handler of closed sockets
+    and the stylesheets pinned to this server (each where its patch is in use), and Panel's
+    settings."""
     import panel as pn
 
+    from .. import patches
+    from ..patches.closed import quiet_closed_connections
     from ..patches.offline import pin_local_resources
 
-    process_hooks()  # once per process (idempotent): TCP_NODELAY, closed-socket logging
+    process_hooks()  # once per process; later calls return at once
+    patches.report()  # one line per process, in the server's log (set up by now)
+    if patches.active("closed"):
+        quiet_closed_connections()  # on this loop (idempotent)
     pin_local_resources()  # stylesheets from this server even when sessions open at once
     # FilePond (the table upload), from this server; and not Panel's signatures of every
     # Panel class for IDEs' completion, remade on each call (4.5 of its 5.4 ms a session)
@@ -287,14 +270,20 @@ def pin_bokeh_settings():
 
 
 def main(args=None, *, port=None, address=None, extra=(), prefix="python -m app.serve"):
-    """Check the settings, apply :func:`process_hooks` and the garbage-collection policy
+    """Check the settings (RPAM_PATCHES included) and the installed Panel and Bokeh
+    (compat.py), apply :func:`process_hooks` and the garbage-collection policy
     (gcpolicy.py: a choice for the served process, not for tests that serve app.py in their
     own process) to this process, then run ``panel serve`` in it: ``args`` (an argv), or
     :func:`argv` of ``port``, ``address`` and ``extra``. A bad setting: one line starting
-    with ``prefix`` (the command's name), exit status 2."""
+    with ``prefix`` (the command's name), exit status 2; so are Panel and Bokeh outside the
+    supported window (compat.SUPPORTED)."""
+    from .. import compat, patches
+
     try:
         cmd = argv(port=port, address=address, extra=extra) if args is None else args
-    except ConfigError as exc:
+        patches.settings()
+        compat.check()
+    except (ConfigError, patches.PatchesConfigError, compat.UnsupportedVersions) as exc:
         print(f"{prefix}: {exc}", file=sys.stderr)
         raise SystemExit(2) from None
     from .gcpolicy import enable as gc_policy

@@ -154,6 +154,12 @@ def servable_in_parts(obj, doc, title, layouts, per_part):
     their children (it does so when a layout's children are set)."""
     from panel.layout.base import Panel as Layout
 
+    from ..patches import active
+
+    if not active("in_parts"):  # Panel's own: the whole layout in one get_root
+        obj.server_doc(doc, title=title)
+        yield
+        return
     held = {layout: list(layout.objects) for layout in layouts}
     for layout in layouts:
         layout.objects = []
