@@ -9,7 +9,7 @@ is this script's job. Run it before resolving any issue that changes validation,
 solver or the CLI. Each seed runs all three properties at ``--scale`` times the suite's
 numbers of cases (2000, 500, 700). A seed replays exactly (the same cases in any
 process: tests/_fuzz.py pins Hypothesis's constant pool), here with ``--seed`` or in the
-suite with ``RPAM_FUZZ_SEED=<seed> python -m pytest tests/test_fuzz.py``.
+suite with ``RPAM_FUZZ_SEED=<seed> python -m pytest tests/rpam/test_fuzz.py``.
 
 Prints one line per seed (its counts of returned and refused cases, its time, and ok or
 the failure with Hypothesis's falsifying example), then the totals. Exits 1 if any seed

@@ -1,5 +1,5 @@
 """The fuzz properties of solve, solve_batch, the CSV writer and the CLI, shared by the
-test suite (tests/test_fuzz.py, one fixed seed: deterministic) and the hunt outside it
+test suite (tests/rpam/test_fuzz.py, one fixed seed: deterministic) and the hunt outside it
 (benchmarks/fuzz.py, random seeds for as long as asked).
 
 Every generated case either returns finite arrays where the model is defined (masked
@@ -351,7 +351,7 @@ def local_constants_pinned():
     Hypothesis (6.131 and later) mixes into its draws literal constants it scans from
     every *local* module in ``sys.modules`` when a draw is made. Which of ours are imported
     then depends on what ran before (the whole suite imports the app and benchmarks/soak.py;
-    ``pytest tests/test_fuzz.py`` alone does not; benchmarks/fuzz.py runs as a script), so
+    ``pytest tests/rpam/test_fuzz.py`` alone does not; benchmarks/fuzz.py runs as a script), so
     one seed drew different cases in different runs: issue 12's seed 912758730 failed in the
     suite and passed alone. With the pool pinned empty a seed draws the same cases wherever
     it runs. The edge values we want drawn are in SPECIAL and ``around`` already.

@@ -194,7 +194,7 @@ def _dp_shrink(e):
 # stage), and the piecewise driver's extra level (no step crosses a piece boundary, each piece
 # starts from its own rate, no first-same-as-last across a kink, its own step count check)
 # would become branches in the analytic loop that benchmarks/euler.py times; the loops are
-# kept as they are, bit for bit (tests/test_bitwise.py), rather than merged at that cost.
+# kept as they are, bit for bit (tests/rpam/test_bitwise.py), rather than merged at that cost.
 @_jit()
 def dopri5_kernel(flow, p0, p1, coef, theta0, t_out, rtol, atol, max_steps):
     """Dormand-Prince 5(4) with error control, stepping exactly onto every output time.

@@ -59,7 +59,7 @@ def test_tours_are_immutable():
 
 def test_tours_toml_is_package_data():
     """tours.toml ships with the package: pyproject's package-data globs cover it."""
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[3]
     pyproject = tomllib.loads((root / "pyproject.toml").read_text("utf-8"))
     globs = pyproject["tool"]["setuptools"]["package-data"]["rpam"]
     assert any(Path("_teaching/tours.toml").match(g) for g in globs)

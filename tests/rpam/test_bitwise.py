@@ -6,7 +6,7 @@ were refactored (issue 33: the RK4 stage helper of the lock-map kernels).
 
 A deliberate change of the numbers is a new record, never an edit of the solvers to match:
 
-    python -m tests.test_bitwise      # prints HASHES for the current code
+    python -m tests.rpam.test_bitwise     # prints HASHES for the current code
 """
 
 import dataclasses

@@ -53,7 +53,7 @@ def test_euler_kernel_matches_a_plain_python_loop():
 
 @pytest.mark.parametrize("t_end", [5e-324, 1e-320, 1e-300])
 def test_adaptive_kernel_lands_on_samples_a_few_ulps_apart(t_end):
-    # found by tests/test_fuzz.py: with t_end = 5e-324 the step size underflowed to 0 and the
+    # found by tests/rpam/test_fuzz.py: with t_end = 5e-324 the step size underflowed to 0 and the
     # Dormand-Prince loop never advanced; now a step too small to move t lands on the sample
     r = rpam.solve("double-shearing", phi=1.0, theta0=0.0, t_end=t_end)
     assert np.isfinite(r.theta_T).all()

@@ -20,7 +20,7 @@ import pytest
 import rpam
 from rpam._cli.main import main
 
-from . import _fuzz, _stats
+from tests import _fuzz, _stats
 
 #: The suite's seed (any fixed number; changing it is a change of the test like any other).
 FIXED_SEED = 20261215

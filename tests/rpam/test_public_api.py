@@ -4,7 +4,7 @@ callable and of every class's public methods, the fields of its dataclasses and 
 The record is ``tests/data/public_api.json``. After a deliberate change of the API, write it
 anew and commit it with the change:
 
-    python -m tests.test_public_api
+    python -m tests.rpam.test_public_api
 """
 
 import ast
@@ -89,7 +89,7 @@ def test_public_api_is_the_recorded_one():
     assert not changed, (
         f"public API changed for {changed}: "
         + "; ".join(f"{n}: {recorded['names'][n]} -> {live['names'].get(n)}" for n in changed[:3])
-        + " (if deliberate: python -m tests.test_public_api)")
+        + " (if deliberate: python -m tests.rpam.test_public_api)")
 
 
 def test_all_is_written_once_in_the_modules():

@@ -129,7 +129,7 @@ def test_reproduce_unknown_item():
 def test_every_preset_points_to_its_reproduction_section():
     from pathlib import Path
 
-    text = (Path(__file__).resolve().parents[1] / "REPRODUCTION.md").read_text(encoding="utf-8")
+    text = (Path(__file__).resolve().parents[3] / "REPRODUCTION.md").read_text(encoding="utf-8")
     assert set(rpam.PRESETS) == set(ITEMS)
     for name, p in rpam.PRESETS.items():
         doc, anchor = p["reproduction"].split("#")

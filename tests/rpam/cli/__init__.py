@@ -1,0 +1,1 @@
+"""Tests of rpam._cli: the rpam command line."""

@@ -1,0 +1,1 @@
+"""Tests of rpam._fitting: measured series and fitting."""

@@ -1,0 +1,1 @@
+"""Tests of rpam._teaching: the explorer's computations, the guided tours, the reproduction."""
