@@ -8,7 +8,9 @@ The layers, lowest first (each subpackage's __init__ says the same):
   ``_analysis`` and ``_fitting``, each on ``_solving`` only;
 - ``_plotting``, the matplotlib extra, on the core;
 - ``_teaching``, on the core and the plotting extra;
-- ``_cli``, on everything (the explorer's package only in ``rpam._cli.explore``).
+- ``_cli``, on everything (the explorer's package only in ``rpam._cli.explore``);
+- ``_dem`` (rpam on a discrete-element assembly, issue 34), an add-on on rpam's public API
+  only (``import rpam``), YADE run in its own process.
 
 ``rpam.__version__`` may be imported from anywhere. No layer imports panel, param, holoviews or
 bokeh, and matplotlib and Pillow only in ``_plotting``.
@@ -34,9 +36,12 @@ MAY_IMPORT = {
     "_fitting": {"_solving", "_fitting"},
     "_plotting": CORE | {"_plotting"},
     "_teaching": CORE | {"_plotting", "_teaching"},
-    "_cli": CORE | {"_plotting", "_teaching", "_cli"},
-    "": CORE | {"_plotting", "_teaching", "_cli"},  # rpam/__init__.py and __main__.py
+    "_cli": CORE | {"_plotting", "_teaching", "_cli", "_dem"},
+    "_dem": {"_dem"},
+    "": CORE | {"_plotting", "_teaching", "_cli", "_dem"},  # rpam/__init__.py and __main__.py
 }
+#: Layers that use rpam through its public API (``import rpam``, public names only).
+PUBLIC_API_USERS = {"_dem"}
 #: Packages outside the standard library each layer may import.
 THIRD_PARTY = {
     "_solving": {"numpy", "scipy", "numba", "pandas", "xarray"},
@@ -45,6 +50,7 @@ THIRD_PARTY = {
     "_plotting": {"numpy", "scipy", "matplotlib", "PIL"},
     "_teaching": {"numpy", "scipy"},
     "_cli": {"numpy", "rpam_explorer"},
+    "_dem": {"numpy", "yade"},
     "": set(),
 }
 GUI = {"panel", "param", "holoviews", "bokeh"}
@@ -107,6 +113,8 @@ def test_each_module_imports_only_in_the_directions_of_its_layer(path):
         where = f"{path.relative_to(RPAM.parent)}:{line} imports {target}"
         if top == "rpam":
             if target == "rpam":
+                if layer in PUBLIC_API_USERS and set(names) <= set(rpam.__all__):
+                    continue
                 if set(names) != {"__version__"}:
                     bad.append(f"{where} ({', '.join(names)}): only __version__ comes from rpam itself")
             elif _layer(target) not in MAY_IMPORT[layer]:
