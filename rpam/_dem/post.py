@@ -75,13 +75,13 @@ def check_velgrad(cols, fl, rtol=VELGRAD_RTOL):
         k = int(np.argmax(rel))
         worst = max(worst, float(rel[k]))
         if rel[k] > rtol:
-            raise ValueError(f"velGrad {name} YADE applied at t = {t[k]!r} s is {cols[name][k]!r}, the "
+            raise ValueError(f"velGrad {name} YADE applied at t = {float(t[k])!r} s is {float(cols[name][k])!r}, the "
                              f"flow's is {float(w[k])!r} (relative difference {rel[k]:.3g} > {rtol:g})")
     for name in ("L13", "L31", "L23", "L32"):
         bad = np.abs(cols[name]) > 0.0
         if bad.any():
             k = int(np.argmax(bad))
-            raise ValueError(f"velGrad {name} YADE applied at t = {t[k]!r} s is {cols[name][k]!r}, "
+            raise ValueError(f"velGrad {name} YADE applied at t = {float(t[k])!r} s is {float(cols[name][k])!r}, "
                              "not 0 (plane strain)")
     return worst
 
