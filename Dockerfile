@@ -50,11 +50,11 @@ ENV HOME=/tmp \
     NUMBA_CACHE_DIR=/tmp/numba-cache
 EXPOSE 5006
 
-# /liveness is panel serve's --liveness endpoint (set in app/rpam_explorer/serving.py)
+# /liveness is panel serve's --liveness endpoint (set in app/rpam_explorer/serving/__init__.py)
 HEALTHCHECK --interval=30s --timeout=5s --start-period=40s --retries=3 \
   CMD ["python", "-c", "import os, sys, urllib.request; u = 'http://127.0.0.1:%s/liveness' % os.environ.get('RPAM_PORT', '5006'); sys.exit(0 if urllib.request.urlopen(u, timeout=4).status == 200 else 1)"]
 
 # the installed command: panel serve on 0.0.0.0 (RPAM_ADDRESS) with --liveness, the allowed
 # websocket origin from RPAM_ALLOW_ORIGIN, and TCP_NODELAY on the websockets: see
-# app/rpam_explorer/serving.py (installed as rpam_explorer.serving)
+# app/rpam_explorer/serving/__init__.py (installed as rpam_explorer.serving)
 CMD ["rpam", "explore"]

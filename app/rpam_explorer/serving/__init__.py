@@ -2,7 +2,7 @@
 ``rpam explore`` (the installed command, rpam/_cli_explore.py; the Dockerfile runs it), by
 the README's command in a checkout (``python -m app.serve`` from the repository root, or
 ``python app/serve.py``) and by the tests; and :func:`session`, what the served script
-(app.py beside this module, in the wheel too) runs for each browser session.
+(serving/app.py, in the wheel too) runs for each browser session.
 docs/deployment.md says how to deploy it.
 
 Environment (all optional; a bad value stops ``main`` with one line and exit status 2):
@@ -14,6 +14,9 @@ Environment (all optional; a bad value stops ``main`` with one line and exit sta
   RPAM_NUM_PROCS       server processes, an integer >= 1 (default 1)
   PYTHONMALLOC         Python's allocator; unset, ``python -m app.serve`` sets it to
                        ``malloc`` on glibc Linux (see :func:`exec_with_allocator`)
+  RPAM_PATCHES         auto | off | on (default auto): the patches of Panel and Bokeh used
+                       where checked on the installed versions, none, or all (patches/)
+  RPAM_PATCHES_SKIP    patches left out, comma-separated names (patches.PATCHES)
   BOKEH_VALIDATE_DOC   unset, set to ``false``: Bokeh does not re-check each new session's
                        document (the tests check it once)
 
