@@ -7,6 +7,8 @@ import os
 
 import rpam
 
+__all__ = ["dataset_names", "dataset_path", "load_dataset"]
+
 DATA_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data")
 
 

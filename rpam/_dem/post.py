@@ -201,7 +201,10 @@ def write_atomic(path, text):
     path = os.fspath(path)
     folder = os.path.dirname(os.path.abspath(path))
     fd, tmp = tempfile.mkstemp(prefix=".rpam-dem-", dir=folder)
+    umask = os.umask(0)
+    os.umask(umask)
     try:
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp's 0600 would make the output private
         with os.fdopen(fd, "w") as fh:
             fh.write(text)
             fh.flush()

@@ -23,6 +23,8 @@ import numpy as np
 
 import rpam
 
+__all__ = ["run_dem", "DemOptions", "YadeMissing"]
+
 #: The YADE-side script (runs in YADE's Python, imports numpy only).
 DRIVER = os.path.join(os.path.dirname(os.path.abspath(__file__)), "yade_driver.py")
 #: Inertial number above which a run is not quasi-static (a warning names it and the fix).
