@@ -9,8 +9,8 @@ them (open ranges; rpam itself is not built or pinned), and writes ``pip freeze`
 a header saying how it was made, to constraints.txt at the top of the checkout (``-o`` for
 another file). Any other argument goes to that ``pip install`` as it is.
 
-After a new lock: run the tests that tests/test_lock.py names for each Panel and Bokeh
-workaround, and update ``CHECKED_ON`` in app/rpam_explorer/workarounds.py.
+After a new lock: run the tests that tests/app/patches/test_lock.py names for each Panel and Bokeh
+patch, and add the new versions to its ``checked_on`` in app/rpam_explorer/patches/__init__.py.
 """
 
 from __future__ import annotations
@@ -30,8 +30,8 @@ EXTRA = "app"
 
 HEADER = """\
 # The explorer's dependencies (rpam's and its [app] extra's, and all they pull in), locked:
-# the versions the served app, its Panel and Bokeh workarounds (CHECKED_ON in
-# app/rpam_explorer/workarounds.py, checked by tests/test_lock.py) and the test suite run on.
+# the versions the served app, its Panel and Bokeh patches (the registry
+# app/rpam_explorer/patches/__init__.py, checked by tests/app/patches/test_lock.py) and the test suite run on.
 # pyproject.toml keeps the library's ranges open; deployments install with this file:
 #   pip install -c constraints.txt "rpam[app]"      (the Dockerfile, the README, tests/run.sh)
 # Made by one command, never by hand:

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[3]
 LOCK = ROOT / "constraints.txt"
 sys.path.insert(0, str(ROOT / "app"))
 pytest.importorskip("panel")

@@ -14,7 +14,7 @@ import pytest
 
 import rpam
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "app"))
 hv = pytest.importorskip("holoviews")
 pytest.importorskip("bokeh")
