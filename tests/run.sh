@@ -15,4 +15,42 @@ if ! command -v chromium >/dev/null 2>&1; then
     echo "tests/run.sh: chromium is missing and cannot be installed here (not root): browser tests will fail" >&2
   fi
 fi
+# The compatibility job (issue 31): a venv from the package registry with the oldest supported
+# Panel/Bokeh/param/HoloViews, no lock (every top-level package pinned, so that the build is the
+# same each time; what they pull in is pip's choice), the package installed into it from this
+# checkout; tests/compat/ serves the explorer from it (and from the lock with RPAM_PATCHES=off)
+# in the same pytest run. The venv is kept between runs (rebuilt when COMPAT_PINS change), the
+# package reinstalled into it each run. RPAM_COMPAT=0 skips the job (its tests are then skipped).
+COMPAT_PINS=(panel==1.8.0 bokeh==3.7.1 param==2.1.0 holoviews==1.19.0
+             numpy==2.4.6 scipy==1.17.1 numba==0.68.1 matplotlib==3.11.2)
+compat_venv() {
+  local venv=$1 src
+  if [ "$(cat "$venv/rpam-compat-pins" 2>/dev/null)" != "${COMPAT_PINS[*]}" ]; then
+    rm -rf "$venv"
+    "$PY" -m venv "$venv" || return 1
+  fi
+  # the package from a copy of the checkout's files (pip builds in the source tree: not in this one)
+  src=$(mktemp -d) || return 1
+  if git ls-files -z --cached --others --exclude-standard >/dev/null 2>&1; then
+    git ls-files -z --cached --others --exclude-standard | xargs -0 cp --parents -t "$src" 2>/dev/null || true
+  else
+    cp -r . "$src"
+  fi
+  local pip=("$venv/bin/python" -m pip install --quiet --disable-pip-version-check --root-user-action=ignore)
+  "${pip[@]}" "${COMPAT_PINS[@]}" "$src[app]" \
+    && "${pip[@]}" --no-deps --force-reinstall "$src" \
+    && echo "${COMPAT_PINS[*]}" > "$venv/rpam-compat-pins"
+  local status=$?
+  rm -rf "$src"
+  return $status
+}
+if [ "${RPAM_COMPAT:-1}" != 0 ]; then
+  export RPAM_COMPAT_REQUIRED=1  # tests/compat fails (not skips) without the venv
+  COMPAT_VENV=${RPAM_COMPAT_VENV:-${XDG_CACHE_HOME:-$HOME/.cache}/rpam/compat-venv}
+  if compat_venv "$COMPAT_VENV"; then
+    export RPAM_COMPAT_PYTHON="$COMPAT_VENV/bin/python"
+  else
+    echo "tests/run.sh: the compatibility venv ($COMPAT_VENV: ${COMPAT_PINS[*]}) could not be built" >&2
+  fi
+fi
 exec "$PY" -m pytest "$@"
