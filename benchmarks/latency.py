@@ -1,6 +1,6 @@
 """Slider -> new data in the page: the explorer against two bare Bokeh-server floors.
 
-    python benchmarks/latency.py [--changes 30] [--warmup 5]
+    python benchmarks/latency.py [--changes 30] [--warmup 5] [--cpu-throttle 4]
 
 Serves, each on a free port and in the same run:
   (a) a bare Bokeh server page whose slider changes only a figure title, stock;
@@ -13,6 +13,9 @@ the new data having arrived *and* the next animation frame (the repaint): for th
 the title text; for the explorer, the θ_T–θ_D and i sources of every model shown (the strain
 path does not depend on φ, so the strain plot gets no new data). Prints p50/p95 of each and
 the ratios to the floors (targets: p50 <= 1.5x (a), p95 <= 2x (a), p50 <= 4x (b)).
+``--cpu-throttle N`` slows each page's CPU N times (Chromium's CDP
+``Emulation.setCPUThrottlingRate``, a phone: issue 32's target with 4 is p50 <= 100 ms,
+p95 <= 150 ms for the explorer); the floors are throttled alike.
 Never run by the test suite.
 """
 
@@ -141,11 +144,14 @@ def start_explorer():
     return proc, f"http://127.0.0.1:{port}/"
 
 
-def measure(browser, url, slider, watch, values, ready):
-    page = browser.new_page(viewport={"width": 1500, "height": 1100})
+def measure(browser, url, slider, watch, values, ready, cpu_throttle=1.0, viewport=None):
+    page = browser.new_page(viewport=viewport or {"width": 1500, "height": 1100})
     try:
+        if cpu_throttle and cpu_throttle != 1:
+            cdp = page.context.new_cdp_session(page)
+            cdp.send("Emulation.setCPUThrottlingRate", {"rate": float(cpu_throttle)})
         page.goto(url)
-        page.wait_for_function(ready, timeout=60000)
+        page.wait_for_function(ready, timeout=120000)
         page.wait_for_timeout(1000)
         return page.evaluate(DRIVE, [slider, watch, values])
     finally:
@@ -173,6 +179,8 @@ def main(argv=None):
     ap.add_argument("--warmup", type=int, default=5, help="changes before measuring (default 5)")
     ap.add_argument("--query", default="", help="explorer link query, e.g. '?models=double-shearing'")
     ap.add_argument("--only-explorer", action="store_true", help="skip the floors (quick checks)")
+    ap.add_argument("--cpu-throttle", type=float, default=1.0,
+                    help="slow the pages' CPU N times (CDP Emulation.setCPUThrottlingRate; default 1: none)")
     args = ap.parse_args(argv)
     from playwright.sync_api import sync_playwright
 
@@ -193,14 +201,16 @@ def main(argv=None):
                 procs.append(proc)
                 ready = "() => window.Bokeh && Bokeh.documents.length && Bokeh.documents[0].get_model_by_name('bench-slider')"
                 results[key] = measure(browser, url, {"name": "bench-slider"},
-                                       [["bench-title", "text"]], values, ready)[args.warmup:]
+                                       [["bench-title", "text"]], values, ready,
+                                       args.cpu_throttle)[args.warmup:]
             proc, url = start_explorer()
             procs.append(proc)
             ready = ("() => window.Bokeh && Bokeh.documents.length && "
                      "Bokeh.documents[0].get_model_by_name('theta-double-shearing').data.ys.length > 0")
             results["explorer (python -m app.serve)"] = measure(
                 browser, url + args.query, {"start": 0.5, "end": 90},
-                [w for w in explorer_watch if _shown(w[0], args.query)], values, ready)[args.warmup:]
+                [w for w in explorer_watch if _shown(w[0], args.query)], values, ready,
+                args.cpu_throttle)[args.warmup:]
         finally:
             browser.close()
             for p in procs:
@@ -211,8 +221,9 @@ def main(argv=None):
                     p.kill()
                     p.wait(5)
 
+    throttle = f", CPU throttled {args.cpu_throttle:g}x" if args.cpu_throttle != 1 else ""
     print(f"slider -> new data repainted, {args.changes} back-to-back changes "
-          f"(after {args.warmup} warm-up), ms")
+          f"(after {args.warmup} warm-up{throttle}), ms")
     figures = {}
     for key, xs in results.items():
         lost = sum(1 for x in xs if x != x)
