@@ -144,6 +144,17 @@ def start_explorer():
     return proc, f"http://127.0.0.1:{port}/"
 
 
+def stop(procs):
+    """End the servers this benchmark started (each by its own handle)."""
+    for p in procs:
+        p.terminate()
+        try:
+            p.wait(10)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait(5)
+
+
 def measure(browser, url, slider, watch, values, ready, cpu_throttle=1.0, viewport=None):
     page = browser.new_page(viewport=viewport or {"width": 1500, "height": 1100})
     try:
@@ -213,13 +224,7 @@ def main(argv=None):
                 args.cpu_throttle)[args.warmup:]
         finally:
             browser.close()
-            for p in procs:
-                p.terminate()
-                try:
-                    p.wait(10)
-                except subprocess.TimeoutExpired:
-                    p.kill()
-                    p.wait(5)
+            stop(procs)
 
     throttle = f", CPU throttled {args.cpu_throttle:g}x" if args.cpu_throttle != 1 else ""
     print(f"slider -> new data repainted, {args.changes} back-to-back changes "

@@ -30,7 +30,6 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import statistics
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -183,13 +182,7 @@ def main(argv=None):
                     results[key].append(measure(browser, url, extra, throttle))
         finally:
             browser.close()
-            for p in procs:
-                p.terminate()
-                try:
-                    p.wait(10)
-                except subprocess.TimeoutExpired:
-                    p.kill()
-                    p.wait(5)
+            latency.stop(procs)
 
     print(f"page weight, {args.runs} run(s) each, median (range); throttled: CPU {args.cpu_throttle:g}x, "
           f"{args.down_mbit:g}/{args.up_mbit:g} Mbit/s, {args.latency_ms:g} ms")
