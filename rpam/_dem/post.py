@@ -3,7 +3,7 @@
 Sign conventions. YADE's stress (``utils.getStress``) is tension positive, as the paper's
 (after Spencer). rpam's theta_T is the axis of the algebraically greatest in-plane principal
 stress, the least compressive one (docs/element.md): theta_T = atan2(2 S12, S11 - S22) / 2
-with S tension positive. The CSV's stress columns ``S11_kpa`` ... keep YADE's sign (tension
+with S tension positive (the symmetric part of YADE's Love-Weber stress). The CSV's stress columns ``S11_kpa`` ... keep YADE's sign (tension
 positive); ``p_kpa`` is the mean stress, compression positive. ``sin_phi_m`` is the
 in-plane mobilised friction, the radius of the in-plane stress circle over its centre.
 ``fabric_deg`` is the in-plane direction of most contact normals (the major eigenvector of
@@ -104,6 +104,9 @@ def postprocess(raw_text, fl, *, options=None, t_end=None, n_points=None, comman
     meta, c = read_raw(raw_text)
     worst = check_velgrad(c, fl)
     t = c["t_s"]
+    # the Love-Weber sum f_i l_j is symmetric only on average: its symmetric part is the stress
+    for a, b in ("12", "13", "23"):
+        c[f"S{a}{b}"] = 0.5 * (c[f"S{a}{b}"] + c[f"S{b}{a}"])
     S11, S22, S12, S33 = c["S11"], c["S22"], c["S12"], c["S33"]
     centre = -(S11 + S22) / 2.0
     radius = np.hypot((S11 - S22) / 2.0, S12)

@@ -40,6 +40,8 @@ def test_a_shipped_run(name):
     cmd = shlex.split(meta["command"])
     assert cmd[:2] == ["rpam", "dem"]
     recorded, listed = _parse(cmd[2:]), _parse(argv_of(name))
+    if listed.flow == "cyclic-simple-shear" and listed.shape is None:
+        listed.shape = "triangle"  # the default, which the recorded command names
     assert vars(recorded) == vars(listed)
     opts = DemOptions(**{k: getattr(recorded, k) for k in DemOptions.__dataclass_fields__})
     assert str(opts.particles) == meta["dem_particles"] and str(opts.seed) == meta["dem_seed"]

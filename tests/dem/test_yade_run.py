@@ -28,7 +28,8 @@ def test_a_small_rpam_run(tmp_path):
     # theta_T is the least compressive axis of the recorded stress (mod 180 deg)
     k = np.searchsorted(cols["t_s"], m.t)
     for j, kk in enumerate(k):
-        S = np.array([[cols["S11"][kk], cols["S12"][kk]], [cols["S21"][kk], cols["S22"][kk]]])
+        s12 = 0.5 * (cols["S12"][kk] + cols["S21"][kk])  # the symmetric part
+        S = np.array([[cols["S11"][kk], s12], [s12, cols["S22"][kk]]])
         w, v = np.linalg.eigh(S)
         ang = np.degrees(np.arctan2(v[1, 1], v[0, 1]))
         assert (ang - m.theta_T[j] + 90) % 180 - 90 == pytest.approx(0, abs=1e-7)
