@@ -139,13 +139,14 @@ def test_main_applies_the_nodelay_hook_before_serving(monkeypatch):
 
     seen = {}
 
-    def fake_main():
+    def fake_main(cmd=None):
         seen["argv"] = list(sys.argv)
         seen["nodelay"] = is_applied()
         seen["turns"] = turns_hook.is_applied()
         return 0
 
     monkeypatch.setattr(panel.command, "main", fake_main)
+    monkeypatch.setattr(serving, "run_panel_serve", fake_main)
     monkeypatch.setattr(sys, "argv", list(sys.argv))
     # what main sets for the served process is taken back after this test (setenv records
     # the variable's absence; delenv then leaves it unset for main), so that the rest of the
@@ -379,6 +380,60 @@ def test_the_assets_the_page_asks_for_are_served(server):
     for ref in refs:
         status, _, body = raw_get(server.port, "/" + ref.decode())
         assert status == 200 and len(body) > 0, ref
+
+
+def get_with_headers(port, path, headers):
+    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=60)
+    try:
+        conn.request("GET", path, headers=headers)
+        r = conn.getresponse()
+        return r.status, {k.lower(): v for k, v in r.getheaders()}, r.read()
+    finally:
+        conn.close()
+
+
+@pytest.mark.server
+def test_responses_are_gzipped_and_versioned_static_files_cached_for_a_year(server):
+    """issue 32 item 2: the page, its scripts and styles come gzipped to a browser that
+    accepts it (the same bytes once decompressed), as they are to one that does not; every
+    script and style the page names with a version (``?v=``) may be kept a year; and the
+    websocket agrees to permessage-deflate."""
+    import gzip
+
+    gz = {"Accept-Encoding": "gzip, deflate"}
+    status, head, page = get_with_headers(server.port, "/", gz)
+    assert status == 200 and head.get("content-encoding") == "gzip"
+    page = gzip.decompress(page)
+    assert b"static/js/bokeh.min.js" in page
+    refs = sorted(set(re.findall(rb'(?:src|href)="\.?/?(static/[^"]+\.(?:js|css)\?v=[^"]+)"', page)))
+    assert any(r.startswith(b"static/js/bokeh.min.js?v=") for r in refs), refs
+    import panel
+
+    # the stylesheets Panel's models ask for, with Panel's version
+    refs.append(f"static/extensions/panel/css/button.css?v={panel.__version__}".encode())
+    for ref in refs:
+        path = "/" + ref.decode().replace("&amp;", "&")
+        status, head, body = get_with_headers(server.port, path, gz)
+        assert status == 200 and head.get("content-encoding") == "gzip", (ref, head)
+        plain_status, plain_head, plain = get_with_headers(server.port, path, {"Accept-Encoding": "identity"})
+        assert plain_status == 200 and "content-encoding" not in plain_head
+        assert gzip.decompress(body) == plain and len(body) < len(plain), ref
+        age = re.search(r"max-age=(\d+)", head.get("cache-control", ""))
+        assert age and int(age.group(1)) >= 365 * 24 * 3600, (ref, head.get("cache-control"))
+    # the websocket: permessage-deflate offered by the browser, agreed by the server
+    status, _, page = raw_get(server.port, "/", timeout=120)
+    token = re.search(rb'"token":"([^"]+)"', page).group(1).decode()
+    conn = http.client.HTTPConnection("127.0.0.1", server.port, timeout=30)
+    try:
+        conn.request("GET", "/app/ws", headers={
+            "Upgrade": "websocket", "Connection": "Upgrade", "Sec-WebSocket-Version": "13",
+            "Sec-WebSocket-Key": "dGhlIHNhbXBsZSBub25jZQ==", "Sec-WebSocket-Protocol": f"bokeh, {token}",
+            "Sec-WebSocket-Extensions": "permessage-deflate; client_max_window_bits",
+            "Origin": f"http://127.0.0.1:{server.port}"})
+        r = conn.getresponse()
+        assert r.status == 101 and "permessage-deflate" in (r.getheader("Sec-WebSocket-Extensions") or "")
+    finally:
+        conn.close()
 
 
 @pytest.mark.server

@@ -55,6 +55,16 @@ REUSE_SESSIONS = True
 #: Sessions: every 5 s, drop those with no open websocket for 15 s (a closed tab).
 CHECK_UNUSED_MS = 5000
 UNUSED_LIFETIME_MS = 15000
+#: permessage-deflate on the websocket (``--websocket-compression-level``, zlib's level):
+#: 1, the fastest, since each slider change's arrays are deflated on the server as they go.
+WEBSOCKET_COMPRESSION_LEVEL = 1
+#: tornado Application settings the server is made with, through the ``customize_kwargs``
+#: hook of Panel's (and Bokeh's) serve command, which their docstring offers to subclasses
+#: (Bokeh's Server passes keywords it does not know on to tornado's Application):
+#: ``compress_response`` gzips every response of a type worth it (HTML, JS, CSS, JSON:
+#: tornado's GZipContentEncoding) for a browser that accepts it. Measured with
+#: benchmarks/page_weight.py. ``panel serve`` run by hand (without :func:`main`) has none.
+TORNADO_SETTINGS = {"compress_response": True}
 
 
 class ConfigError(ValueError):
@@ -116,6 +126,7 @@ def argv(port=None, address=None, allow_origin=None, extra=()):
         "--num-procs", str(num_procs),
         "--check-unused-sessions", str(CHECK_UNUSED_MS),
         "--unused-session-lifetime", str(UNUSED_LIFETIME_MS),
+        "--websocket-compression-level", str(WEBSOCKET_COMPRESSION_LEVEL),
     ] + (["--reuse-sessions"] if REUSE_SESSIONS else [])
     return cmd + list(extra)
 
@@ -303,7 +314,48 @@ def main(args=None, *, port=None, address=None, extra=(), prefix="python -m app.
     # few functions every time, and the test suite runs with the check on
     os.environ.setdefault("BOKEH_PERFORM_ERROR_DIAGNOSTICS", "false")
     pin_bokeh_settings()
-    from panel.command import main as panel_main
-
     sys.argv = cmd
-    return panel_main()
+    return run_panel_serve(cmd)
+
+
+def serve_command():
+    """Panel's ``serve`` command class with :data:`TORNADO_SETTINGS` added to the server's
+    keywords (its ``customize_kwargs``, the hook Panel and Bokeh document for subclasses)."""
+    from panel.command.serve import Serve
+
+    class RpamServe(Serve):
+        def customize_kwargs(self, args, server_kwargs):
+            kwargs = super().customize_kwargs(args, server_kwargs)
+            kwargs.update(TORNADO_SETTINGS)
+            return kwargs
+
+    return RpamServe
+
+
+def run_panel_serve(cmd):
+    """Run ``cmd`` (``["panel", "serve", ...]``) as Panel's command line does (its
+    ``panel.command.main``: an error is one ``ERROR:`` line and exit status 1), with
+    :func:`serve_command`'s class; any other command goes to Panel's ``main`` as it is."""
+    import argparse
+
+    from panel.command import main as panel_main
+    from panel.command import die
+    from panel.config import config
+
+    if list(cmd[:2]) != ["panel", "serve"]:
+        sys.argv = list(cmd)
+        return panel_main()
+    parser = argparse.ArgumentParser(prog="panel serve")
+    command = serve_command()(parser=parser)
+    parsed = parser.parse_args(list(cmd[2:]))
+    try:
+        ret = command.invoke(parsed)
+    except Exception as e:
+        if config.autoreload or config.log_level in ("DEBUG", "INFO"):
+            raise
+        die("ERROR: " + str(e))
+    if ret is False:
+        sys.exit(1)
+    if ret is not True and isinstance(ret, int) and ret != 0:
+        sys.exit(ret)
+    return ret
