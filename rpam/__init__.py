@@ -28,6 +28,7 @@ from ._analysis.lockmap import *  # noqa: F403
 from ._teaching.explore import *  # noqa: F403
 from ._analysis.element import *  # noqa: F403
 from ._teaching.tours import *  # noqa: F403
+from ._teaching.exercises import *  # noqa: F403
 from ._plotting.animate import *  # noqa: F403
 
 from . import _analysis, _fitting, _plotting, _solving, _teaching  # noqa: E402
@@ -49,6 +50,7 @@ _PUBLIC_MODULES = (
     _teaching.explore,
     _analysis.element,
     _teaching.tours,
+    _teaching.exercises,
     _plotting.animate,
 )
 

@@ -48,7 +48,7 @@ THIRD_PARTY = {
     "_analysis": {"numpy", "scipy", "numba"},
     "_fitting": {"numpy", "scipy", "numba"},
     "_plotting": {"numpy", "scipy", "matplotlib", "PIL"},
-    "_teaching": {"numpy", "scipy"},
+    "_teaching": {"numpy", "scipy", "segno"},  # segno: the QR codes of the exercise sheets
     "_cli": {"numpy", "rpam_explorer"},
     "_dem": {"numpy", "yade"},
     "": set(),
