@@ -558,7 +558,7 @@ class Exercise:
             else:
                 n = spec["n"]
                 k = min(int(u * n), n - 1)
-                out[qname] = round(spec["min"] + k * spec["step"], spec["decimals"]) + 0.0
+                out[qname] = round(spec["min"] + k * spec["step"], spec["decimals"]) + 0.0  # as _grid
         return out
 
     def variant(self, student_id):
@@ -663,7 +663,15 @@ def _link_text(key, v):
     return str(v)
 
 
-def _check_shown(template, fmt, values, name):
+def _grid(spec, most=2001):
+    """The values a quantity is drawn from (at most ``most`` of them, evenly spread)."""
+    if "choices" in spec:
+        return list(spec["choices"])
+    ks = np.unique(np.linspace(0, spec["n"] - 1, min(spec["n"], most)).round().astype(int))
+    return [round(spec["min"] + int(k) * spec["step"], spec["decimals"]) + 0.0 for k in ks]
+
+
+def _check_shown(template, fmt, values, name, key="question"):
     """Every varied number a template shows reads back as the number drawn."""
     for _lit, fld, spec, conv in _FMT.parse(template):
         if fld is None or fld not in values or isinstance(values[fld], str):
@@ -673,10 +681,10 @@ def _check_shown(template, fmt, values, name):
             back = float(shown.replace("\u2212", "-"))
         except ValueError:
             raise ExerciseError(f"{{{fld}:{spec}}} shows {shown!r}, not a plain number", exercise=name,
-                                key="question") from None
+                                key=key) from None
         if not math.isclose(back, values[fld], rel_tol=1e-12, abs_tol=1e-12):
             raise ExerciseError(f"{{{fld}:{spec}}} shows {values[fld]!r} as {shown!r}: show it with "
-                                "the precision of its step", exercise=name, key="question")
+                                "the precision of its step", exercise=name, key=key)
 
 
 def _check_template(text, names, secret, err, key):
@@ -829,17 +837,20 @@ def _parse_exercises(raw, source):
                       unit=unit, tolerance=tol, hints=tuple(hints), vary=vary,
                       given=MappingProxyType(given), settings=MappingProxyType(dict(settings_raw)),
                       kind=comp.kind)
-        # the shown precision, at the ends of every range
-        for probe in ("min", "max"):
-            vals = {q: (s["choices"][0] if "choices" in s else s[probe]) for q, s in vary.items()}
+        # every template formats, and shows every value of every grid as it is drawn
+        texts = (("question", ex.question), ("title", ex.title),
+                 *((f"hints[{k}]", h) for k, h in enumerate(ex.hints)))
+        grids = {q: _grid(s) for q, s in vary.items()}
+        for j in range(max(len(g) for g in grids.values())):
+            vals = {q: g[j % len(g)] for q, g in grids.items()}
             fmt = {**given, **vals}
-            for key, text in (("question", ex.question), ("title", ex.title)):
+            for key, text in texts:
                 try:
                     text.format(**fmt)
                 except (KeyError, IndexError, ValueError, TypeError) as exc:
                     raise err(f"the template does not format with its quantities ({exc!r})", key) \
                         from None
-                _check_shown(text, fmt, vals, name)
+                _check_shown(text, fmt, vals, name, key)
         exercises[name] = ex
     return exercises
 
@@ -1007,7 +1018,8 @@ h1 { font-size: 1.3em; margin: 0 0 .3em; }
 def _qr_svg(link):
     import segno
 
-    return segno.make_qr(link, error="m").svg_inline(scale=4, title=None, desc=None)
+    # a viewBox and no size: the stylesheet sets the printed size (4.2 cm, about 1 mm a module)
+    return segno.make_qr(link, error="m").svg_inline(omitsize=True, title=None, desc=None)
 
 
 def _sheet_html(variant, link, record_name):
