@@ -22,7 +22,7 @@ from .._solving.solve import DEFAULTS, DILATANT_MODELS, solve_batch
 from .._solving.validate import ParameterError, choice, in_range, real_scalar
 
 __all__ = ["explore", "Exploration", "state_at", "t_end_for_rotation", "band_deviation",
-           "depends_on"]
+           "depends_on", "describe_plots"]
 
 #: The parameters a curve family may vary.
 FAMILY_PARAMETERS = ("theta0", "phi", "h")
@@ -427,3 +427,99 @@ def explore(
         family=family, values=vals, flow=flow, bounds=bounds,
         mean_i=MappingProxyType(mean_i), notes=tuple(notes),
     )
+
+
+def _curve_name(view, model, k):
+    """'revised double-shearing (h = 2)', 'double-shearing (θ_T⁰ = 22.5°)': the model's title
+    and the parameters of its curve ``k`` that the reader needs to tell it apart."""
+    r = view.curves[model][k]
+    parts = []
+    if view.family and depends_on(model, view.family) and len(view.curves[model]) > 1:
+        sym, unit = {"theta0": ("θ_T⁰", "°"), "phi": ("φ", "°"), "h": ("h", "")}[view.family]
+        parts.append(f"{sym} = {r.params[view.family]:g}{unit}")
+    if depends_on(model, "h") and view.family != "h":
+        parts.append(f"h = {r.params['h']:g}")
+    title = get_model(model).title
+    return f"{title} ({', '.join(parts)})" if parts else title
+
+
+def _curve_sentence(view, model, k):
+    """One sentence on curve ``k`` of ``model``: locked or slipping (:func:`rpam.classify`,
+    under the RPAM field), its averaged i (:func:`rpam.window_mean_i`), or why there is none."""
+    from .._analysis.measures import classify
+
+    r = view.curves[model][k]
+    who = _curve_name(view, model, k)
+    if r.is_band:
+        phi = float(r.params["phi"])
+        return f"{who}: θ_T anywhere in the band θ_D ± φ/2 = θ_D ± {phi / 2:g}° (no single curve)."
+    lo, hi = view.params["window"]
+    _, mean, msg = view.mean_i[model][k]
+    if not r.success:
+        return f"{who}: no real solution over part of the run (shaded on the plots)."
+    resp = None
+    if view.params.get("flow", "rpam") == "rpam":
+        try:
+            resp = classify(r)
+        except ParameterError:  # too short to classify: the averaged i alone
+            resp = None
+    t_end = float(view.params["t_end"])
+    if resp is not None and not resp.locked:
+        behind = -float(np.ma.filled(r.i, np.nan)[-1])
+        where = "behind" if behind >= 0 else "ahead of"
+        return (f"{who} slips: θ_T falls {abs(behind):.0f}° {where} θ_D over {t_end:g} s "
+                f"({resp.slips} whole slip{'s' if resp.slips != 1 else ''} of 180° after the transient).")
+    avg = (f"with mean deviation {mean:.1f}° (i averaged over {lo:g}°–{hi:g}° of rotation)"
+           if mean is not None else f"(no averaged i: {msg})")
+    if resp is not None:
+        return f"{who}: θ_T locks to θ_D {avg}."
+    return f"{who}: θ_T follows θ_D {avg}."
+
+
+def describe_plots(view, x_axis="t"):
+    """Text alternatives of the explorer's three plots of ``view`` (an :class:`Exploration`),
+    for readers who cannot see them: what each plot shows, and one sentence per curve saying
+    whether θ_T locks to θ_D (and its mean deviation, :func:`rpam.window_mean_i`) or slips
+    (:func:`rpam.classify`, under the RPAM field), or why there is no average.
+
+    Parameters
+    ----------
+    view : Exploration
+    x_axis : {"t", "theta_D"}
+        What the i plot is drawn against.
+
+    Returns
+    -------
+    dict
+        ``{"strain": str, "theta": str, "i": str}``.
+
+    Examples
+    --------
+    >>> d = describe_plots(explore(["revised-double-shearing"]))
+    >>> d["theta"].split(". ", 1)[1]
+    'Revised double-shearing (h = 2): θ_T locks to θ_D with mean deviation -24.0° (i averaged over 120°–360° of rotation).'
+    """
+    x_axis = choice("x_axis", x_axis, ("t", "theta_D"))
+    fl = view.flow
+    t_end = float(view.params["t_end"])
+    td = np.asarray(fl.theta_D, dtype=float)
+    sentences = [_curve_sentence(view, m, k) for m in view.models if m in view.curves
+                 for k in range(len(view.curves[m]))]
+    n = len(sentences)
+    curves = " ".join(sentences) if sentences else "No model is shown."
+    def pt(a, b, k):  # a point of the path, 3 digits (rounding noise below 1e-12 as 0)
+        x, y = (float(v[k]) if abs(float(v[k])) > 1e-12 else 0.0 for v in (a, b))
+        return f"({x:.3g}, {y:.3g})"
+
+    ends = (f"E from {pt(fl.E_alpha, fl.E_beta, 0)} to {pt(fl.E_alpha, fl.E_beta, -1)}, "
+            f"D from {pt(fl.D_alpha, fl.D_beta, 0)} to {pt(fl.D_alpha, fl.D_beta, -1)} 1/s")
+    strain = (f"Strain path of the {view.params.get('flow', 'rpam')} flow over t = 0–{t_end:g} s: {ends}.")
+    theta = (f"θ_T against θ_D, {n} curve{'s' if n != 1 else ''}, θ_D from {td[0]:.0f}° to {td[-1]:.0f}°. "
+             f"{curves}")
+    against = f"t from 0 to {t_end:g} s" if x_axis == "t" else f"θ_D from {td[0]:.0f}° to {td[-1]:.0f}°"
+    bounds = ""
+    if len(view.bounds):
+        phis = sorted({float(b.params["phi"]) for b in view.bounds})
+        bounds = " Dashed: the free-rotating bounds ±φ/2 = " + ", ".join(f"±{p / 2:g}°" for p in phis) + "."
+    i = f"Deviation i = θ_D − θ_T against {against}.{bounds} {curves}"
+    return {"strain": strain, "theta": theta, "i": i}
