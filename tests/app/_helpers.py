@@ -16,6 +16,14 @@ def ys(ex, model, k=0, plot="theta"):
     return np.asarray(src.data["ys"][k], dtype=float)
 
 
+def drawn(x, y):
+    """What the plots draw of the curve ``(x, y)``: the samples thinning.py keeps (the
+    CSV, the readouts and the fit have them all)."""
+    from rpam_explorer.views.thinning import thin
+
+    return thin(np.asarray(x, dtype=float), np.ma.filled(np.ma.asarray(y, dtype=float), np.nan))
+
+
 def _text_of(html_text):
     """The text of an HTML fragment, one entry per paragraph or list item."""
     from html.parser import HTMLParser

@@ -18,6 +18,7 @@ sys.path.insert(0, str(APP))
 pytest.importorskip("panel")
 from rpam_explorer import Explorer, explorer as explorer_module  # noqa: E402
 from .._dropper import drop  # noqa: E402
+from ._helpers import drawn  # noqa: E402
 from rpam_explorer.views.flow_controls import UPLOAD_MAX_BYTES  # noqa: E402
 
 H_TRUE = 3.0  # not the explorer's default h (2), so that "Use these values" moves it
@@ -89,7 +90,8 @@ def test_use_these_values_moves_the_explorer_and_says_what_changed(ex, dv):
     assert ex.view.params["h"] == f.estimates["h"]
     curve = np.asarray(ex.figures.src_theta["revised-double-shearing"].data["ys"][0])
     best = rpam.solve("revised-double-shearing", **f.solve_kwargs(), t_end=20.0, n_points=curve.size)
-    assert np.allclose(curve, np.asarray(best.theta_T), atol=1e-8)
+    best = rpam.solve("revised-double-shearing", **f.solve_kwargs(), t_end=20.0)
+    assert np.allclose(curve, drawn(best.theta_D, best.theta_T)[1], atol=1e-8)
     text = dv.applied.object
     assert "h: 2 →" in text and "Revised double-shearing added" in text and "t_end: 30 → 20 s" in text
     assert dv.apply() == {} and "already shows" in dv.applied.object

@@ -16,7 +16,7 @@ pytest.importorskip("panel")
 from rpam_explorer import Explorer, query  # noqa: E402
 from rpam_explorer.views.curves import PRESET_NAMES  # noqa: E402
 from rpam_explorer.views.plots import MODEL_ORDER  # noqa: E402
-from ._helpers import _text_of, ys  # noqa: E402
+from ._helpers import _text_of, drawn, ys  # noqa: E402
 
 
 def test_defaults_are_the_papers_section_4(ex):
@@ -66,21 +66,26 @@ def test_sessions_opened_with_the_defaults_share_one_read_only_solve():
 
 def test_plots_read_the_solvers_arrays(ex):
     ds = rpam.solve("double-shearing", phi=35.0)
-    assert np.array_equal(ys(ex, "double-shearing"), ds.theta_T.filled(np.nan))
-    assert np.array_equal(ex.figures.src_theta["double-shearing"].data["xs"][0], ds.theta_D)
-    assert np.array_equal(ys(ex, "double-shearing", plot="i"), ds.i.filled(np.nan))
+    # the solver's samples, thinned for display (thinning.py): a subset, never new values
+    x, y = drawn(ds.theta_D, ds.theta_T)
+    assert np.array_equal(ys(ex, "double-shearing"), y)
+    assert np.array_equal(ex.figures.src_theta["double-shearing"].data["xs"][0], x)
+    assert np.array_equal(ys(ex, "double-shearing", plot="i"), drawn(ds.t, ds.i)[1])
+    assert np.isin(y, ds.theta_T).all() and y[0] == ds.theta_T[0] and y[-1] == ds.theta_T[-1]
     assert np.array_equal(ex.figures.src_E.data["x"], ds.E_alpha)
     assert np.array_equal(ex.figures.src_D.data["y"], ds.D_beta)
     # Cosserat at phi = 35: gaps (NaN) where there is no real solution, and a note on the plot
     cs = rpam.solve("cosserat", phi=35.0)
     y = ys(ex, "cosserat")
-    assert np.array_equal(np.isnan(y), ~cs.valid)
+    assert np.array_equal(y, drawn(cs.theta_D, cs.theta_T)[1], equal_nan=True)
+    assert np.isnan(y).any() and (~cs.valid).any()
     assert "no real solution" in ex.figures.note_theta.text
     assert "no real solution" in ex.figures.note_i.text
     # the band and its +/- phi/2 bounds
     fr = rpam.solve("free-rotating", phi=35.0)
     assert np.allclose(np.max(ys(ex, "free-rotating", plot="i")), 17.5)
-    assert np.array_equal(ys(ex, "free-rotating")[: fr.t.size], fr.theta_T_upper)
+    upper = ys(ex, "free-rotating")[: ys(ex, "free-rotating").size // 2]
+    assert np.isin(upper, fr.theta_T_upper).all() and upper[0] == fr.theta_T_upper[0]
 
 
 def test_a_change_is_one_solve_updating_every_plot_in_place(ex, monkeypatch):
@@ -96,7 +101,8 @@ def test_a_change_is_one_solve_updating_every_plot_in_place(ex, monkeypatch):
     assert (ex.figures.strain, ex.figures.theta, ex.figures.dev) == figs
     after = ys(ex, "revised-double-shearing")
     assert not np.array_equal(before, after)
-    assert np.array_equal(after, rpam.solve("revised-double-shearing", phi=30.0, h=2.0).theta_T)
+    want = rpam.solve("revised-double-shearing", phi=30.0, h=2.0)
+    assert np.array_equal(after, drawn(want.theta_D, want.theta_T)[1])
 
 
 def test_invalid_entry_shows_the_solvers_message_and_keeps_the_plot(ex):

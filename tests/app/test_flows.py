@@ -18,6 +18,7 @@ sys.path.insert(0, str(APP))
 pytest.importorskip("panel")
 from rpam_explorer import Explorer, query  # noqa: E402
 from .._dropper import drop  # noqa: E402
+from ._helpers import drawn  # noqa: E402
 from rpam_explorer.views.flow_controls import UPLOAD_MAX_BYTES, safe_name  # noqa: E402
 
 HEADER = b"t_s,L11_per_s,L12_per_s,L21_per_s,L22_per_s\n"
@@ -61,7 +62,8 @@ def test_each_flow_plots_rpams_solution_and_its_strain_path(ex, flow):
     assert not shown(ex)
     want = rpam.explore(MODELS, flow=flow, phi=35.0, h=2.0, **kw)
     for m in MODELS:
-        assert np.array_equal(theta(ex, m), want.result(m).theta_T.filled(np.nan), equal_nan=True)
+        r = want.result(m)  # thinned for display (thinning.py)
+        assert np.array_equal(theta(ex, m), drawn(r.theta_D, r.theta_T)[1], equal_nan=True)
     assert np.array_equal(ex.figures.src_E.data["x"], want.flow.E_alpha)
     assert np.array_equal(ex.figures.src_E.data["y"], want.flow.E_beta)
     assert flow.replace("-", " ") in ex.figures.strain.title.text
@@ -120,7 +122,8 @@ def test_an_uploaded_table_is_solved_and_removed_with_the_session(ex):
     assert not shown(ex)
     want = rpam.explore(MODELS, flow="simple-shear", gamma_dot=0.05, phi=35.0, h=2.0)
     for m in MODELS:
-        assert np.allclose(theta(ex, m), want.result(m).theta_T, atol=1e-8)
+        r = want.result(m)
+        assert np.allclose(theta(ex, m), drawn(r.theta_D, r.theta_T)[1], atol=1e-8)
     assert ex.view.params["flow_file_sha256"] == rpam.read_table(path).sha256
     assert "flow_file" not in query.write(ex.settings())  # the link holds no file
     csv = ex.csv_text("double-shearing")

@@ -72,6 +72,14 @@ def ys(page, name, k=0):
     return np.array(data(page, name)["ys"][k], dtype=float)
 
 
+def drawn(x, y):
+    """The samples of rpam's curve ``(x, y)`` the plots draw (the explorer's thinning for
+    display, views/thinning.py; the CSV has every sample): (x, y) as float arrays."""
+    from rpam_explorer.views.thinning import thin
+
+    return thin(np.asarray(x, dtype=float), np.ma.filled(np.ma.asarray(y, dtype=float), np.nan))
+
+
 def wait_changed(page, name, before, timeout=15000):
     page.wait_for_function(
         """([name, first]) => {

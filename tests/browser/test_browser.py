@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import rpam
-from pagekit import data, open_more, open_page, set_number, texts, url_params, wait_changed, widget_value, ys
+from pagekit import data, drawn, open_more, open_page, set_number, texts, url_params, wait_changed, widget_value, ys
 
 pytestmark = pytest.mark.browser
 
@@ -28,7 +28,8 @@ def test_page_and_liveness_answer(server):
 def test_slider_move_changes_the_plotted_data(page, server, artifacts):
     watch = open_page(page, server)
     before = ys(page, "theta-double-shearing")
-    assert np.array_equal(before, rpam.solve("double-shearing", phi=35.0).theta_T)
+    r = rpam.solve("double-shearing", phi=35.0)
+    assert np.array_equal(before, drawn(r.theta_D, r.theta_T)[1])
     handle = page.locator(".rpam-phi .noUi-handle").first
     handle.focus()
     handle.press("ArrowLeft")
@@ -41,9 +42,10 @@ def test_slider_move_changes_the_plotted_data(page, server, artifacts):
     assert page.locator(".rpam-phi input").first.input_value() == "34.5"
     assert widget_value(page, "rpam-phi") == phi
     after = ys(page, "theta-double-shearing")
-    assert np.array_equal(after, rpam.solve("double-shearing", phi=phi).theta_T)
+    r = rpam.solve("double-shearing", phi=phi)
+    assert np.array_equal(after, drawn(r.theta_D, r.theta_T)[1])
     # the three plots read the same solve
-    assert np.array_equal(ys(page, "i-double-shearing"), rpam.solve("double-shearing", phi=phi).i)
+    assert np.array_equal(ys(page, "i-double-shearing"), drawn(r.t, r.i)[1])
     band = data(page, "i-bounds")
     assert max(band["ys"][1]) == pytest.approx(phi / 2)
     page.screenshot(path=str(artifacts / "explorer.png"), full_page=True)
@@ -98,7 +100,7 @@ def test_url_with_parameters_restores_them(page, server):
     expect = rpam.solve_batch("double-shearing", phi=25.0, theta0=[0.0, 45.0])
     assert len(d["ys"]) == 2
     for k in range(2):
-        assert np.array_equal(np.array(d["ys"][k]), expect[k].theta_T)
+        assert np.array_equal(np.array(d["ys"][k]), drawn(expect[k].theta_D, expect[k].theta_T)[1])
     assert data(page, "theta-cosserat")["ys"] == []  # not asked for
     # every parameter is written back into the link
     for key in ("phi=25.0", "h=3.0", "theta0=10.0", "family=theta0", "A=", "omega=", "t_end=",
@@ -265,7 +267,7 @@ def test_preset_button_sets_up_the_figure(page, server, artifacts):
     expect = rpam.solve_batch("revised-double-shearing", phi=p["phi"], h=p["values"], theta0=p["theta0"])
     d = data(page, "theta-revised-double-shearing")
     for k in range(len(p["values"])):
-        assert np.array_equal(np.array(d["ys"][k]), expect[k].theta_T)
+        assert np.array_equal(np.array(d["ys"][k]), drawn(expect[k].theta_D, expect[k].theta_T)[1])
     assert data(page, "theta-double-shearing")["ys"] == []
     caption = texts(page.locator(".rpam-caption"))[0]
     assert p["caption"] in caption and "see REPRODUCTION.md §4.4" in caption

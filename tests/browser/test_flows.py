@@ -10,7 +10,7 @@ import pytest
 from playwright.sync_api import expect
 
 import rpam
-from pagekit import data, open_page, texts, url_params, ys
+from pagekit import data, drawn, open_page, texts, url_params, ys
 
 pytestmark = pytest.mark.browser
 
@@ -30,7 +30,8 @@ def test_a_link_names_the_flow_and_its_parameters(page, server):
     watch = open_page(page, server, "?flow=pure-shear&rate=0.02&angle=15&models=double-shearing,coaxial")
     want = rpam.explore(["double-shearing", "coaxial"], flow="pure-shear", rate=0.02, angle=15.0, phi=35.0)
     got = ys(page, "theta-double-shearing")
-    assert np.allclose(got, want.result("double-shearing").theta_T.filled(np.nan), atol=1e-9, equal_nan=True)
+    r = want.result("double-shearing")
+    assert np.allclose(got, drawn(r.theta_D, r.theta_T)[1], atol=1e-9, equal_nan=True)
     assert np.allclose(data(page, "strain-E")["x"], want.flow.E_alpha, atol=1e-12)
     p = url_params(page)
     assert p["flow"] == "pure-shear" and float(p["rate"]) == 0.02 and float(p["angle"]) == 15.0
@@ -54,7 +55,8 @@ def test_an_uploaded_table_is_solved_and_a_bad_one_keeps_the_last_plots(page, se
         " return Math.abs(m.data.y[m.data.y.length - 1] - v) < 1e-9; }",
         arg=float(want.flow.E_beta[-1]), timeout=20000)
     good = ys(page, "theta-double-shearing")
-    assert np.allclose(good, want.result("double-shearing").theta_T.filled(np.nan), atol=1e-7)
+    r = want.result("double-shearing")
+    assert np.allclose(good, drawn(r.theta_D, r.theta_T)[1], atol=1e-7)
     expect(page.locator(".rpam-msg-flow_file").first).to_be_hidden()
     # a NaN in row 3: one line naming the row; the plots stay as they were
     bad = [r for r in rows]

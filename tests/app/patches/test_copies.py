@@ -7,7 +7,7 @@ import rpam
 
 pytest.importorskip("panel")
 from rpam_explorer import Explorer  # noqa: E402
-from .._helpers import _document_json, _opened, ys  # noqa: E402
+from .._helpers import _document_json, _opened, drawn, ys  # noqa: E402
 
 
 def _mutables(obj):
@@ -108,7 +108,8 @@ def test_a_session_with_the_default_settings_starts_from_figures_showing_them():
     c = Explorer({"phi": ["25"]})  # drawn by its own first solve
     assert c.state.phi == 25.0 and c.view is not view
     np.testing.assert_array_equal(np.array(c.figures.src_theta["double-shearing"].data["ys"][0], dtype=float),
-                                  c.view.curves["double-shearing"][0].theta_T.filled(np.nan))
+                                  drawn(c.view.curves["double-shearing"][0].theta_D,
+                                        c.view.curves["double-shearing"][0].theta_T)[1])
 
 
 def test_figures_copied_or_made_afresh_serialise_the_same_document():
