@@ -30,8 +30,10 @@ from ._analysis.element import *  # noqa: F403
 from ._teaching.tours import *  # noqa: F403
 from ._teaching.exercises import *  # noqa: F403
 from ._plotting.animate import *  # noqa: F403
+from ._dem.datasets import *  # noqa: F403
+from ._dem.run import *  # noqa: F403
 
-from . import _analysis, _fitting, _plotting, _solving, _teaching  # noqa: E402
+from . import _analysis, _dem, _fitting, _plotting, _solving, _teaching  # noqa: E402
 
 #: The modules whose ``__all__`` make up rpam's, in the order of the API reference.
 _PUBLIC_MODULES = (
@@ -52,6 +54,8 @@ _PUBLIC_MODULES = (
     _teaching.tours,
     _teaching.exercises,
     _plotting.animate,
+    _dem.datasets,
+    _dem.run,
 )
 
 __all__ = ["__version__", *(name for module in _PUBLIC_MODULES for name in module.__all__)]

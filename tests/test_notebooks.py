@@ -50,6 +50,16 @@ EXPECTED = {
         r"radius = 0\.5736 p \(sin 35 deg = 0\.5736\)",     # stress circle: radius p sin(phi)
         r"strain-rate circle radius \[1/s\]: 0\.125664 to 0\.125664 \(A = 0\.125664\)",  # eq 13
     ],
+    "holoviews.ipynb": [                                   # the HoloViews face draws rpam's arrays
+        r"theta_T drawn == r\.theta_T: True",
+        r"band == free-rotating theta_T_lower/upper: True",
+        r"bounds of i: -17\.5000 to 17\.5000 deg",           # -phi/2 .. phi/2 at phi = 35
+        r"h = 2 drawn == family\[2\]\.i: True",
+    ],
+    "dem.ipynb": [                                         # docs/dem.md: the shipped runs ranked
+        r"1\s+revised-double-shearing\s+h = 26 ",              # rpam-dense-a0.4 ranked first
+        r"lag-1 autocorrelation of the revised fit's residuals: 0\.88",
+    ],
 }
 
 

@@ -20,7 +20,8 @@ from .._solving.validate import ParameterError
 
 #: Subcommand modules, in the order ``--help`` lists them.
 COMMANDS = ["rpam._cli.solve", "rpam._cli.calibrate", "rpam._cli.reproduce", "rpam._cli.lockmap", "rpam._cli.animate",
-            "rpam._cli.explore", "rpam._cli.fit", "rpam._cli.exercises"]
+            "rpam._cli.explore", "rpam._cli.fit", "rpam._cli.exercises",
+            "rpam._dem.cli"]
 
 EXIT_USAGE = 2
 EXIT_IO = 74  # EX_IOERR
