@@ -22,6 +22,7 @@ Angles are degrees at this boundary, A in 1/s, omega in rad/s, times in s.
 from __future__ import annotations
 
 import csv
+import functools
 import hashlib
 import html
 import io
@@ -562,15 +563,19 @@ class Exercise:
         return out
 
     def variant(self, student_id):
-        """The variant of one student (a :func:`check_student_id` id).
+        """The variant of one student (a :func:`check_student_id` id); the last few thousand are
+        kept (a Variant is immutable), so that a page and its answers do not compute it again.
 
         Examples
         --------
         >>> v = get_exercise("lock-phi").variant("s01")
-        >>> v is not get_exercise("lock-phi").variant("s01"), v.answer == get_exercise("lock-phi").variant("s01").answer
-        (True, True)
+        >>> dict(v.values), v.unit, v.tolerance
+        ({'b': 0.708}, 'deg', 0.1)
         """
         check_student_id(student_id)
+        return _variant(self, student_id)
+
+    def _make_variant(self, student_id):
         values = self.draw(student_id)
         comp = COMPUTATIONS[self.computation]
         q = dict(self.given)
@@ -597,6 +602,11 @@ class Exercise:
         return v
 
 
+@functools.lru_cache(maxsize=4096)
+def _variant(exercise, student_id):
+    return exercise._make_variant(student_id)
+
+
 # --- reading answers ------------------------------------------------------------------------------
 def _show(answer):
     text = answer if isinstance(answer, str) else repr(answer)
@@ -620,7 +630,10 @@ def _read_number(answer, unit):
     if isinstance(answer, bool):
         return None, "a number"
     if isinstance(answer, (int, float, np.integer, np.floating)):
-        v = float(answer)
+        try:
+            v = float(answer)
+        except OverflowError:  # an int beyond the doubles
+            return None, "a finite number"
         return (v, None) if math.isfinite(v) else (None, "a finite number")
     if not isinstance(answer, str):
         return None, "a number"

@@ -81,8 +81,8 @@ def test_the_whitelist_is_small():
 @pytest.mark.parametrize("name", NAMES)
 def test_same_student_same_variant_two_students_differ(name, variants):
     ex = rpam.get_exercise(name)
-    a, b = ex.variant("s001"), ex.variant("s001")
-    assert a is not b
+    a, b = ex.variant("s001"), X._variant.__wrapped__(ex, "s001")  # kept, and made afresh
+    assert a is not b and ex.variant("s001") is a
     for f in ("question", "values", "answer", "settings", "seed", "hints"):
         assert getattr(a, f) == getattr(b, f), f
     if a.has_record:
@@ -277,7 +277,7 @@ def test_settings_are_link_parameters_the_explorer_reads(name, variants):
         import sys
         sys.path.insert(0, str(ROOT / "app"))
         from rpam_explorer import query
-    except Exception:  # pragma: no cover - the explorer is optional
+    except ImportError:  # pragma: no cover - the explorer is optional
         return
     objects = {"models": list(rpam.MODELS), "flow": list(rpam.FLOWS), "shape": ["triangle", "sine"],
                "duration": ["t_end", "rotation"], "method": ["adaptive", "euler"],
@@ -311,7 +311,7 @@ def test_check_right_and_wrong_answers(name):
 
 @pytest.mark.parametrize("answer", ["abc", "", "   ", None, b"12", [1.0], {"a": 1}, "nan", "NaN", "inf",
                                     "-inf", "1e999", float("nan"), float("inf"), True, "1" * 500,
-                                    "'; DROP TABLE answers; --", "\x00", "12..5", "1,2,3", object()])
+                                    "'; DROP TABLE answers; --", "\x00", "12..5", "1,2,3", object(), 10**400])
 def test_a_non_numeric_answer_gets_a_clear_message(answer):
     v = rpam.get_exercise("lock-phi").variant("s01")
     f = v.check(answer)
