@@ -15,6 +15,26 @@ if ! command -v chromium >/dev/null 2>&1; then
     echo "tests/run.sh: chromium is missing and cannot be installed here (not root): browser tests will fail" >&2
   fi
 fi
+# The accessibility tests inject axe-core from the npm package pinned in tests/browser/node (never a CDN).
+if [ ! -f tests/browser/node/node_modules/axe-core/axe.min.js ]; then
+  if command -v npm >/dev/null 2>&1; then
+    (cd tests/browser/node && npm ci --silent --no-audit --no-fund >/dev/null) \
+      || echo "tests/run.sh: npm ci in tests/browser/node failed: the accessibility tests will fail" >&2
+  else
+    echo "tests/run.sh: npm is missing: the accessibility tests (axe-core) will fail" >&2
+  fi
+fi
+# The DEM tests run a small YADE assembly where Debian's yade can be installed (as root); they
+# skip with one line where it cannot.
+if ! command -v yade >/dev/null 2>&1; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends yade >/dev/null \
+      || echo "tests/run.sh: yade could not be installed: the DEM run tests skip" >&2
+  else
+    echo "tests/run.sh: yade is missing and cannot be installed here (not root): the DEM run tests skip" >&2
+  fi
+fi
 # The compatibility job (issue 31): a venv from the package registry with the oldest supported
 # Panel/Bokeh/param/HoloViews, no lock (every top-level package pinned, so that the build is the
 # same each time; what they pull in is pip's choice), the package installed into it from this
