@@ -30,6 +30,7 @@ from .serving.turns import servable_in_parts
 from .state import (CURSOR_STEPS, DEFAULT_VALUES, INPUTS, RESET, VIEW_SETTINGS, SessionState,
                     control_of, explore_kwargs, models_of)
 from .steps import Steps
+from .views import a11y
 from .views.calibration import CalibrationView
 from .views.controls import Controls
 from .views.curves import CurvesView, preset_caption
@@ -107,10 +108,21 @@ class Explorer(Steps, pn.viewable.Viewer):
             pn.state.onload(self._update_url)  # the link in the address bar, once the page is up
             pn.state.onload(gcpolicy.session_started)
             browser.install(pn.state.curdoc)
+            a11y.install(pn.state.curdoc, self._accessible_names())
             # and at once: when a class opens the page together, many sessions are built
             # before the first page is up, and each automatic collection of the oldest
             # generation would walk all of them (gcpolicy.py)
             gcpolicy.session_started()
+
+    def _accessible_names(self):
+        """{css class: accessible name} of the controls that have no name of their own in the
+        page (views/a11y.py): the sliders' handles and the groups of buttons."""
+        p = self.state.param
+        names = {f"rpam-{n}": p[n].label for n in ("phi", "h", "theta0")}
+        names.update({"rpam-presets": "Presets: the paper's figures", "rpam-layout": p.layout.label,
+                      "rpam-x-axis": p.x_axis.label, "rpam-models": p.models.label,
+                      "rpam-duration": p.duration.label, "rpam-method": p.method.label})
+        return names
 
     @property
     def view(self):
@@ -469,6 +481,7 @@ class Explorer(Steps, pn.viewable.Viewer):
         sidebar = self.controls.sidebar()
         yield
         explorer = pn.Row(sidebar, self.curves.panel(self.controls, sidebar), sizing_mode="stretch_width")
+        self.curves._outer = explorer  # the one-column layouts move the sidebar into the main column
         self.curves.arrange(self.state.layout)
         yield
         tabs = [("Explorer", explorer)]

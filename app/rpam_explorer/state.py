@@ -86,7 +86,8 @@ class SessionState(param.Parameterized):
                             label="Plot i against")
     cursor = param.Integer(0, bounds=(0, CURSOR_STEPS), label="Time cursor")
     layout = param.Selector(default="full",
-                            objects={"Full": "full", "Projector (1280×720)": "presentation"},
+                            objects={"Full": "full", "Projector (1280×720)": "presentation",
+                                     "Phone": "phone", "Tablet": "tablet"},
                             label="Layout")
     csv_model = param.Selector(default="double-shearing",
                                objects={rpam.MODELS[m].title: m for m in MODEL_ORDER},

@@ -2,6 +2,7 @@
 messages, legends, markers, shading), and how they are laid out and built when first needed.
 """
 
+import html
 import math
 import re
 
@@ -302,3 +303,44 @@ def test_projector_layout_puts_the_two_curve_plots_side_by_side(ex):
     ex.state.layout = "full"
     assert [p.object for p in top.objects] == [ex.figures.strain, ex.figures.theta]
     assert ex.figures.theta.height == 380 and ex.curves.show_controls.value
+
+
+def test_phone_and_tablet_layouts_are_one_column_with_a_drawer(ex):
+    ex.__panel__()
+    outer, main, side = ex.curves._outer, ex.curves._main, ex.curves._sidebar
+    w = ex.controls.widgets
+    for layout in ("phone", "tablet"):
+        ex.state.layout = layout
+        assert outer.objects == [main] and side in main.objects  # the sidebar in the one column
+        assert main.objects.index(side) == main.objects.index(ex.curves._presets) + 1
+        top, bottom = ex.curves._rows
+        assert [p.object for p in top.objects] == [ex.figures.theta]
+        assert [p.object for p in bottom.objects] == [ex.figures.dev]
+        # the drawer folded: phi, h and theta0 shown, every other control hidden
+        shown = [o for o in side.objects if o.visible]
+        assert shown == [w["phi"], w["h"], w["theta0"]] and not ex.curves.show_controls.value
+        assert ex.figures.theta.toolbar.active_drag is None  # a finger's drag scrolls the page
+        assert ex.figures.theta.xaxis[0].major_label_text_font_size == "14px"
+        ex.curves.show_controls.value = True  # the drawer opened
+        assert all(o.visible for o in side.objects if o is not ex.controls.more_area)
+        ex.curves.show_controls.value = False
+    assert ex.figures.theta.height == 470  # the tablet's plots as the projector's
+    ex.state.layout = "phone"
+    assert ex.figures.theta.height == 370  # short enough for a phone held sideways (390 px)
+    ex.state.layout = "full"
+    assert outer.objects == [side, main] and side not in main.objects
+    assert all(o.visible for o in side.objects if o is not ex.controls.more_area) and side.visible
+    assert ex.figures.theta.toolbar.active_drag == "auto" and ex.figures.theta.height == 380
+
+
+def test_the_plots_in_words_and_the_data_table_are_rpams(ex):
+    ex.__panel__()
+    words = rpam.describe_plots(ex.view, "t")
+    assert all(html.escape(words[k]) in ex.curves.alt.object for k in words)
+    ex.state.h = 0.5
+    assert html.escape(rpam.describe_plots(ex.view, "t")["theta"]) in ex.curves.alt.object
+    ex.curves.table_toggle.value = True
+    r = ex.view.result("revised-double-shearing")
+    table = ex.curves.table.object
+    assert ex.curves.table.visible and "<caption>Revised double-shearing</caption>" in table
+    assert f"<td>{float(r.theta_T[-1]):.4g}</td>" in table and f"<td>{float(r.t[-1]):.4g}</td>" in table

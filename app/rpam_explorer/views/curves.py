@@ -18,7 +18,7 @@ from ..patches import panes
 from ..patches.workarounds import one_message
 from ..steps import Steps
 from .controls import TOP_MESSAGES
-from .plots import Figures, family_text
+from .plots import Figures, curve_label, family_text
 from .tours import TourPanel
 from .volume_plot import VolumeFigure, has_volume
 
@@ -26,6 +26,33 @@ from .volume_plot import VolumeFigure, has_volume
 PRESET_NAMES = ("fig1", "fig2a", "fig2b", "fig3", "fig4a", "fig4b", "fig5")
 #: Width of each preset's button [px].
 PRESET_WIDTH = 58
+#: The one-column layouts (a phone's, a tablet's).
+COMPACT = ("phone", "tablet")
+
+
+def _assign_param(obj, name, value):
+    """Set a Panel object's parameter only when it changes (each change is a message)."""
+    if getattr(obj, name) != value:
+        setattr(obj, name, value)
+
+
+def _unrow(col, row, keep):
+    """Move the objects of ``row`` after its first ``keep`` into ``col``, one under another
+    after ``row`` (:func:`_rerow` puts them back)."""
+    moved = row.objects[keep:]
+    row.objects = row.objects[:keep]
+    at = col.objects.index(row) + 1
+    col.objects = col.objects[:at] + moved + col.objects[at:]
+    row._rpam_moved = moved
+
+
+def _rerow(col, row):
+    moved = getattr(row, "_rpam_moved", None)
+    if not moved:
+        return
+    col.objects = [o for o in col.objects if all(o is not m for m in moved)]
+    row.objects = row.objects + moved
+    row._rpam_moved = None
 
 
 class PresetButtons(pn.widgets.RadioButtonGroup):
@@ -53,6 +80,37 @@ def preset_caption(p):
             f"(Paper §{sec}; see <code>REPRODUCTION.md</code> §{sec}.)</p>")
 
 
+#: Rows of the data table per curve (evenly spaced samples of what is plotted).
+TABLE_ROWS = 41
+
+
+def data_table(view, x_axis="t"):
+    """An HTML table of what the θ_T–θ_D and i plots show: per curve, t, θ_D, θ_T and i at
+    :data:`TABLE_ROWS` evenly spaced samples of rpam's result (the CSV has every sample);
+    the band's curve gives its two edges."""
+    import numpy as np
+
+    parts = []
+    for m in view.models:
+        for k, r in enumerate(view.curves.get(m, ())):
+            n = len(r.t)
+            idx = np.unique(np.linspace(0, n - 1, min(TABLE_ROWS, n)).round().astype(int))
+            title = html.escape(curve_label(view, m, r))
+            if r.is_band:
+                lo, hi = rpam.band_deviation(r)
+                head = ("t [s]", "θ_D [°]", "θ_T lower [°]", "θ_T upper [°]", "i lower [°]", "i upper [°]")
+                cols = (r.t, r.theta_D, r.theta_T_lower, r.theta_T_upper, lo, hi)
+            else:
+                head = ("t [s]", "θ_D [°]", "θ_T [°]", "i [°]")
+                cols = (r.t, r.theta_D, r.theta_T, r.i)
+            cols = [np.ma.filled(np.ma.asarray(c, dtype=float), np.nan) for c in cols]
+            rows = "".join("<tr>" + "".join(f"<td>{c[j]:.4g}</td>" for c in cols) + "</tr>" for j in idx)
+            parts.append(f"<table><caption>{title}</caption><thead><tr>"
+                         + "".join(f'<th scope="col">{h}</th>' for h in head)
+                         + f"</tr></thead><tbody>{rows}</tbody></table>")
+    return "".join(parts) or "<p>No curve is plotted.</p>"
+
+
 class CurvesView(Steps):
     """The curves of one session, with its readouts and preset buttons."""
 
@@ -75,6 +133,16 @@ class CurvesView(Steps):
         # the averaged i of every curve, then what was solved (one pane: :meth:`text`)
         self.readout = panes.HTML("", css_classes=["rpam-readout"], margin=(0, 10), width=420)
         self.cursor_readout = panes.HTML("", css_classes=["rpam-cursor"], margin=(0, 10))
+        # the plots in words (rpam.describe_plots), a live region read when it changes
+        # (views/a11y.py), and the "Data table" of what is plotted, made when first opened
+        self.alt = panes.HTML("", css_classes=["rpam-alt"], margin=(0, 10), sizing_mode="stretch_width")
+        self.table_toggle = pn.widgets.Toggle(label="Data table of what is plotted", value=False, width=300,
+                                              css_classes=["rpam-table-toggle"], margin=(5, 10))
+        self.table = None
+        self._x_axis = "t"
+        self._last = None
+        self.table_toggle.param.watch(self._on_table, "value")
+        one_message(self.table_toggle)
         self._present = False
         # the presets: one group of buttons (one Bokeh model, not seven), the one pressed
         # showing the preset the settings are, until a setting is changed (:meth:`show_preset`)
@@ -106,6 +174,10 @@ class CurvesView(Steps):
     # --- updates ----------------------------------------------------------------------------
     def plots(self, view, t, x_axis):
         """New data for every figure and the cursor markers at time ``t`` [s]."""
+        if x_axis != self._x_axis:  # the words and the table of the i plot follow its x
+            self._x_axis = x_axis
+            if self._last is not None:
+                self._words(self._last)
         shown, self._shown = self._shown, None
         if shown is None or shown[0] is not view or (shown[1], shown[2]) != (t, x_axis):
             self.figures.update(view, x_axis)
@@ -155,6 +227,25 @@ class CurvesView(Steps):
         self.notes.object = notes
         self.notes.visible = bool(notes) and not self._present  # the plots carry a short note
         self.cursor_text(view, t)
+        self._words(view)
+
+    def _words(self, view):
+        """The plots in words and (if shown) the data table, for ``view``."""
+        self._last = view
+        words = rpam.describe_plots(view, self._x_axis)
+        self.alt.object = ("<p><strong>The plots in words</strong> (rpam.describe_plots)</p>"
+                           + "".join(paragraph(words[k]) for k in ("theta", "i", "strain")))
+        if self.table is not None and self.table.visible:
+            self.table.object = data_table(view, self._x_axis)
+
+    def _on_table(self, event):
+        if self.table is None:
+            self.table = panes.HTML("", css_classes=["rpam-data-table"], margin=(0, 10),
+                                    sizing_mode="stretch_width", visible=False)
+            self._extra.append(self.table)
+        if event.new and self._last is not None:
+            self.table.object = data_table(self._last, self._x_axis)
+        self.table.visible = event.new
 
     def cursor_text(self, view, t):
         s = rpam.state_at(view.flow, t)
@@ -172,14 +263,16 @@ class CurvesView(Steps):
         w, m = controls.widgets, controls.messages
         f = self.figures
         self._sidebar = sidebar
-        self._title = panes.HTML("<h2>RPAM explorer — Jiang &amp; Harris, double-shearing type models</h2>",
-                                 margin=(0, 10))
+        self._widgets, self._messages, self._hidden_by_fold = w, m, set()
+        self._title = panes.HTML('<h1 style="font-size: 1.5em">RPAM explorer — Jiang &amp; Harris, '
+                                 'double-shearing type models</h1>', margin=(0, 10), sizing_mode="stretch_width")
         self._panes = {name: panes.Figure(fig, sizing_mode="stretch_width")
                        for name, fig in (("strain", f.strain), ("theta", f.theta), ("dev", f.dev))}
         self._rows = (pn.Row(sizing_mode="stretch_width"), pn.Row(sizing_mode="stretch_width"))
         self.show_controls = pn.widgets.Toggle(label="Controls", value=True, width=90,
                                                css_classes=["rpam-show-controls"])
-        self.show_controls.param.watch(lambda e: setattr(self._sidebar, "visible", e.new), "value")
+        self.show_controls.param.watch(lambda e: self._show_controls(e.new), "value")
+        self._compact = False
         one_message(self.show_controls)
         presets = pn.Column(
             # a Row that wraps (Panel's FlexBox is a ReactiveHTML: a template compiled and
@@ -192,13 +285,21 @@ class CurvesView(Steps):
         )
         self._presets = presets
         tops = [m[c] for c in TOP_MESSAGES if c in m]  # those made before the layout
+        # the player and the i plot's x beside it, or under it where the page is narrow
+        player = pn.Row(w["cursor"], pn.Column(w["x_axis"], self.cursor_readout),
+                        styles={"flex-wrap": "wrap"}, sizing_mode="stretch_width")
+        self._player = player
+        # the phone's and tablet's one column: the sidebar under the presets (a drawer), the
+        # readouts and the strain path under the two curve plots (arrange)
+        self._extra = pn.Column(self.alt, self.table_toggle, sizing_mode="stretch_width")
         main = pn.Column(
-            self._title, presets, *tops, self.notes,
-            pn.Row(w["cursor"], pn.Column(w["x_axis"], self.cursor_readout)),  # the player has its title
-            *self._rows, *([self._volume_row] if self._volume_row is not None else []),
+            self._title, presets, *tops, self.notes, player,
+            *self._rows, self._extra,
+            *([self._volume_row] if self._volume_row is not None else []),
             sizing_mode="stretch_width",
         )
         self._main = main
+        self._outer = None  # the Explorer tab's row (sidebar, main), set by the explorer
 
         def place_top(c, pane):  # one made later: after the preset bar, "other" after "url"
             anchor = m["url"] if c == "other" and "url" in m else presets
@@ -214,19 +315,90 @@ class CurvesView(Steps):
     def arrange(self, layout):
         """``"full"``: the strain circle and θ_T–θ_D above, i and the readouts below.
         ``"presentation"`` (a 1280×720 projector): θ_T–θ_D and i side by side in larger type,
-        the controls folded away (the Controls button shows them)."""
+        the controls folded away (the Controls button shows them).
+        ``"phone"`` and ``"tablet"``: one column, θ_T–θ_D and i full width under φ, h, θ_T⁰,
+        the presets and the player, the other controls in a drawer (the Controls button),
+        the readouts and the strain path last; larger type, no drag tool active (a finger's
+        drag scrolls the page; the toolbar's pan tool turns it on)."""
         p, top, bottom = self._panes, *self._rows
         present = layout == "presentation"
+        compact = layout in COMPACT
         if present:
             top.objects, bottom.objects = [p["theta"], p["dev"]], []
+        elif compact:
+            top.objects, bottom.objects = [p["theta"]], [p["dev"]]
         else:
             top.objects, bottom.objects = [p["strain"], p["theta"]], [p["dev"], self.readout]
+        extra = [self.readout, p["strain"]] if compact else []
+        extra += [self.alt, self.table_toggle, *([self.table] if self.table is not None else [])]
+        if self._extra.objects != extra:
+            self._extra.objects = extra
+        _assign_param(self.readout, "width", None if compact else 420)
+        _assign_param(self.readout, "sizing_mode", "stretch_width" if compact else None)
+        self._one_column(compact)
         self._present = present
         if self.volume is not None:
             self._volume_row.visible = not present and bool(self.volume.src.data["xs"])
         self._title.visible = not present
         self.caption.visible = not present
         self.notes.visible = bool(self.notes.object) and not present
-        if self.show_controls.value == present:
-            self.show_controls.value = not present
-        self.figures.present(present)
+        folded = present or compact
+        if self.show_controls.value == folded:
+            self.show_controls.value = not folded
+        else:
+            self._show_controls(self.show_controls.value)
+        self.figures.present("phone" if layout == "phone" else present or layout == "tablet")
+        self.figures.touch(compact)
+
+    def _one_column(self, compact):
+        """The sidebar beside the main column, or (``compact``) in it under the presets."""
+        outer, main, side = self._outer, self._main, self._sidebar
+        if compact == self._compact or outer is None:
+            return
+        self._compact = compact
+        # a Row is at least as wide as its objects together (Bokeh's layout): in one column
+        # the objects of the preset bar and of the player's row go one under another
+        bar = self._presets[0]
+        if compact:
+            outer.objects = [main]
+            main.insert(main.objects.index(self._presets) + 1, side)
+            _assign_param(self.presets, "width", None)
+            _assign_param(self.presets, "sizing_mode", "stretch_width")
+            _unrow(self._presets, bar, 1)
+            _unrow(main, self._player, 1)
+        else:
+            _rerow(main, self._player)
+            _rerow(self._presets, bar)
+            main.remove(side)
+            outer.objects = [side, main]
+            _assign_param(self.presets, "sizing_mode", None)
+            _assign_param(self.presets, "width", PRESET_WIDTH * len(PRESET_NAMES))
+
+    def _show_controls(self, on):
+        """The Controls button: the sidebar shown or hidden; in one column, the drawer: every
+        control but φ, h and θ_T⁰ (always shown) folded or shown."""
+        side = self._sidebar
+        if not self._compact:
+            for obj in self._hidden_by_fold:
+                obj.visible = True
+            self._hidden_by_fold = set()
+            _assign_param(side, "visible", on)
+            return
+        _assign_param(side, "visible", True)
+        keep = set(self._always_shown())
+        for obj in side.objects:
+            if obj in keep:
+                continue
+            if on and obj in self._hidden_by_fold:
+                obj.visible = True
+            elif not on and obj.visible:
+                obj.visible = False
+                self._hidden_by_fold.add(obj)
+        if on:
+            self._hidden_by_fold = set()
+
+    def _always_shown(self):
+        """The sidebar's objects shown in one column with the drawer folded: φ, h, θ_T⁰
+        (and their messages, if any)."""
+        w, m = self._widgets, self._messages
+        return [w[n] for n in ("phi", "h", "theta0")] + [m[n] for n in ("phi", "h", "theta0") if n in m]

@@ -393,8 +393,9 @@ class ElementView(param.Parameterized):
                                  targets=[[keys[key], spec[key]] for key in keys])
         f.frames.data = {"v": flat}
         f.caption.text = f.texts.data["info"][k]
-        key = " ".join(f'<span style="color:{COLOURS[m][0]}">■ {rpam.MODELS[m].title}</span>'
-                       for m in MODEL_ORDER if m in view.models)
+        # the colour on the square only: the text stays black (contrast >= 4.5:1 whatever the colour)
+        key = " ".join(f'<span><span style="color:{COLOURS[m][0]}" aria-hidden="true">■</span> '
+                       f'{rpam.MODELS[m].title}</span>' for m in MODEL_ORDER if m in view.models)
         self.key.object = f"<p>■ strain-rate axes θ_D (black) {key}</p>"
         missing = [rpam.MODELS[m].title for m in view.models if m not in fr.theta_T and m != "free-rotating"]
         self.note.object = ("" if not missing else

@@ -43,6 +43,7 @@ X_AXES = {"t": "t [s]", "theta_D": "θ_D [°]"}
 #: Sizes of the figures: the default layout, and the projector's (1280×720, larger type).
 NORMAL = {"height": 380, "title": "13px", "label": "13px", "ticks": "11px", "legend": "11px"}
 PRESENT = {"height": 470, "title": "17px", "label": "16px", "ticks": "14px", "legend": "14px"}
+PHONE = {"height": 370, "title": "15px", "label": "14px", "ticks": "14px", "legend": "14px"}
 NO_NOTE = "\u00a0"  # the text of the plots' note line when there is no note
 
 
@@ -571,8 +572,9 @@ class Figures(Steps):
         self._signatures["i-data"] = x_axis
 
     def present(self, on):
-        """Larger type and plots sized for a 1280×720 projector (``on``), or the default."""
-        size = PRESENT if on else NORMAL
+        """Larger type and plots sized for a 1280×720 projector (``on``), or the default;
+        ``on="phone"``: type as large, plots short enough for a landscape phone (390 px)."""
+        size = PHONE if on == "phone" else PRESENT if on else NORMAL
         for fig in (self.strain, self.theta, self.dev):
             _assign(fig, "height", size["height"])
             _assign(fig.title, "text_font_size", size["title"])
@@ -581,6 +583,12 @@ class Figures(Steps):
                 _assign(axis, "major_label_text_font_size", size["ticks"])
         for legend in (self.theta_legend, self.i_legend):
             _assign(legend, "label_text_font_size", size["legend"])
+
+    def touch(self, on):
+        """No drag tool active (``on``: a finger's drag over a plot scrolls the page; the
+        toolbar's pan or box zoom turns one on), or Bokeh's default (pan)."""
+        for fig in (self.strain, self.theta, self.dev):
+            _assign(fig.toolbar, "active_drag", None if on else "auto")
 
     def update_cursor(self, view, t, x_axis="t"):
         strain, th, ii, td, x_now, _ = cursor_data(view, t, x_axis)
