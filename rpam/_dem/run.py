@@ -37,23 +37,43 @@ class YadeMissing(RuntimeError):
 
 @dataclass(frozen=True)
 class DemOptions:
-    """The assembly and the run. Units in the names; defaults are :data:`DEFAULTS`.
+    """The assembly and the run. Units are in the names; the defaults are those below.
 
-    particles: number of spheres in the periodic cell.
-    radius_mm, radius_spread: mean radius [mm] and the relative half-width of the uniform
-        radius distribution (YADE's makeCloud rRelFuzz: radii in r (1 +- spread)).
-    friction_deg: contact (interparticle) friction angle [deg] during the flow.
-    packing: "dense" (compressed frictionless, then friction_deg) or "loose" (compressed
-        with friction_deg).
-    young_mpa, stiffness_ratio: the contact modulus E [MPa] (kn = E r1 r2 / (r1 + r2)... as
-        YADE's Ip2_FrictMat_FrictMat_FrictPhys: kn = 2 E r1 r2 / (r1 + r2)) and ks/kn.
-    density_kg_m3: particle density; None: scaled so that the flow's largest shear rate
-        gives the inertial number ``inertial_number`` at p0 (density scaling).
-    inertial_number: the target I = gamma_dot d sqrt(rho / p) of the density scaling.
-    damping: NewtonIntegrator's local (Cundall) damping [-].
-    p0_kpa: the mean stress of the isotropic compression, held during the flow [kPa].
-    hold: "p" (mean stress (s11 + s22 + s33)/3) or "sigma33" held at p0 by the servo on L33.
-    seed: the random seed of the cloud of spheres.
+    Parameters
+    ----------
+    particles : int
+        Number of spheres in the periodic cell.
+    radius_mm : float
+        Mean radius of the spheres [mm].
+    radius_spread : float
+        Relative half-width of the uniform radius distribution [-] (YADE's makeCloud
+        ``rRelFuzz``: radii in r (1 ± spread)).
+    friction_deg : float
+        Contact (interparticle) friction angle during the flow [deg].
+    packing : {"dense", "loose"}
+        "dense": compressed frictionless, then given ``friction_deg``; "loose": compressed
+        with ``friction_deg``.
+    young_mpa : float
+        Contact modulus E [MPa] (YADE's Ip2_FrictMat_FrictMat_FrictPhys:
+        kn = 2 E r1 r2 / (r1 + r2)).
+    stiffness_ratio : float
+        ks / kn [-].
+    density_kg_m3 : float or None
+        Particle density [kg/m³]; None: scaled so that the flow's largest shear rate gives
+        the inertial number ``inertial_number`` at p0 (density scaling).
+    inertial_number : float
+        The target I = γ̇ d sqrt(ρ / p) of the density scaling [-].
+    damping : float
+        NewtonIntegrator's local (Cundall) damping [-].
+    p0_kpa : float
+        Mean stress of the isotropic compression, held during the flow [kPa].
+    hold : {"p", "sigma33"}
+        What the servo on L33 holds at p0: the mean stress (σ11 + σ22 + σ33)/3, or σ33.
+    seed : int
+        Random seed of the cloud of spheres.
+    dt_safety, servo_gain, servo_max_strain_per_step, relax_steps, max_prep_steps
+        The time step's fraction of YADE's critical step [-], the servo's gain [-] and its
+        largest strain per step [-], the relaxation's steps and the compression's step limit.
     """
 
     particles: int = 300
