@@ -9,7 +9,8 @@ and, where an element has no name of its own:
 - names the player's buttons and its range input, the number boxes' step buttons ("Increase
   φ …"), the sliders' handles (the names of :func:`install`'s ``names``: the state's labels)
   and the groups of buttons (presets, layout, plot i against);
-- makes the tab headers a tablist (arrow keys move between tabs, Enter or Space opens one);
+- makes the tab headers a tablist (arrow keys move between tabs, Enter or Space opens one),
+  and Enter or Space on a download button start its download (Panel's listens on its link);
 - marks the page's root as its main landmark, and the text alternatives of the plots
   (``.rpam-alt``) as polite live regions, so that a screen reader reads them when they change;
 - adds one style sheet to every shadow root: a visible focus ring, and where the viewport is
@@ -97,6 +98,16 @@ function fix(root) {
     const what = label_text(root) || host_name(b);
     name(b, (b.classList.contains('bk-spin-btn-up') ? 'Increase ' : 'Decrease ') + what);
     b.setAttribute('tabindex', '-1');  // the box takes the arrow keys; one tab stop per control
+  }
+  for (const b of root.querySelectorAll('button.bk-btn')) {
+    // Panel's FileDownload listens on the link inside its button: a key on the button reaches it
+    const a = b.querySelector(':scope > a');
+    if (a && !b.rpamKeys) {
+      b.rpamKeys = true;
+      b.addEventListener('keydown', (ev) => {
+        if (ev.key === 'Enter' || ev.key === ' ') { ev.preventDefault(); a.click(); }
+      });
+    }
   }
   for (const s of root.querySelectorAll('[role=slider]')) name(s, host_name(s) || label_text(root));
   for (const [cls, text] of Object.entries(player)) {

@@ -1,0 +1,177 @@
+"""The explorer on a phone and a tablet (issue 32 items 1 and 5): the layout chosen from the
+viewport, no sideways scrolling, the θ_T–θ_D plot on screen after one scroll, φ changed by a
+finger, a finger's drag over a plot scrolls the page; and the page driven by keyboard alone."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import rpam
+from pagekit import Watch, drawn, url_params
+
+pytestmark = pytest.mark.browser
+
+READY = """() => window.Bokeh && Bokeh.documents.length &&
+  !!Bokeh.documents[0].get_model_by_name('theta-double-shearing') &&
+  Bokeh.documents[0].get_model_by_name('theta-double-shearing').data.ys.length > 0"""
+SIZES = """() => [document.documentElement.scrollWidth, window.innerWidth, window.innerHeight,
+                  document.documentElement.clientWidth]"""
+#: (width, height) -> the layout the page opens in
+VIEWPORTS = {(390, 844): "phone", (844, 390): "phone", (820, 1180): "tablet", (1180, 820): "tablet"}
+
+
+def touch_page(browser, server, width, height, query=""):
+    ctx = browser.new_context(viewport={"width": width, "height": height}, has_touch=True,
+                              is_mobile=True, device_scale_factor=2, accept_downloads=True)
+    page = ctx.new_page()
+    watch = Watch(page, server)
+    page.goto(server.url + query)
+    page.wait_for_function(READY, timeout=30000)
+    page.wait_for_function("() => location.search.includes('layout=')", timeout=10000)
+    page.wait_for_timeout(800)
+    return ctx, page, watch
+
+
+def swipe(page, x, y, dy):
+    """A finger's drag from (x, y) by dy px (CDP touch events, as a touch screen sends them)."""
+    cdp = page.context.new_cdp_session(page)
+    cdp.send("Input.dispatchTouchEvent", {"type": "touchStart", "touchPoints": [{"x": x, "y": y}]})
+    for k in range(1, 11):
+        cdp.send("Input.dispatchTouchEvent",
+                 {"type": "touchMove", "touchPoints": [{"x": x, "y": y + dy * k / 10}]})
+        page.wait_for_timeout(16)
+    cdp.send("Input.dispatchTouchEvent", {"type": "touchEnd", "touchPoints": []})
+    page.wait_for_timeout(400)
+
+
+@pytest.mark.parametrize("size", list(VIEWPORTS), ids=lambda s: f"{s[0]}x{s[1]}")
+def test_phone_and_tablet_fit_their_width_and_show_the_plot(browser, server, size, artifacts):
+    width, height = size
+    ctx, page, watch = touch_page(browser, server, width, height)
+    try:
+        assert url_params(page)["layout"] == VIEWPORTS[size]  # chosen from the viewport, in the link
+        sw, w, h, cw = page.evaluate(SIZES)
+        assert (w, h) == (width, height) and cw == width
+        assert sw <= width, f"the page scrolls sideways: {sw} px wide in {width}"
+        # the theta_T-theta_D plot fully on screen after one vertical scroll
+        plot = page.locator(".rpam-plot-theta").first
+        plot.evaluate("(el) => el.scrollIntoView({block: 'start'})")
+        page.wait_for_timeout(300)
+        box = plot.bounding_box()
+        assert box["x"] >= 0 and box["x"] + box["width"] <= width + 0.5
+        assert box["y"] >= -0.5 and box["y"] + box["height"] <= height + 0.5, box
+        assert page.evaluate(SIZES)[0] <= width
+        page.screenshot(path=str(artifacts / f"explorer-{VIEWPORTS[size]}-{width}x{height}.png"))
+        assert not watch.errors and not watch.failed
+    finally:
+        ctx.close()
+
+
+def test_a_tap_on_the_phi_slider_plots_rpams_solution(browser, server):
+    ctx, page, _ = touch_page(browser, server, 390, 844)
+    try:
+        slider = page.locator(".rpam-phi .noUi-target").first
+        slider.scroll_into_view_if_needed()
+        box = slider.bounding_box()
+        before = np.array(page.evaluate(
+            "() => Array.from(Bokeh.documents[0].get_model_by_name('theta-revised-double-shearing').data.ys[0])"))
+        page.touchscreen.tap(box["x"] + box["width"] * 0.2, box["y"] + box["height"] / 2)
+        page.wait_for_function("""(first) => {
+            const m = Bokeh.documents[0].get_model_by_name('theta-revised-double-shearing');
+            return m.data.ys.length > 0 && m.data.ys[0][m.data.ys[0].length - 1] !== first; }""",
+                               arg=float(before[-1]), timeout=15000)
+        page.wait_for_function("() => location.search.includes('phi=') && !location.search.includes('phi=35.0')",
+                               timeout=10000)
+        phi = float(url_params(page)["phi"])
+        assert 0.5 <= phi < 35.0  # a fifth of the way along 0.5 ... 90
+        r = rpam.solve("revised-double-shearing", phi=phi, h=2.0, theta0=45.0, t_end=20.0)
+        x, y = drawn(r.theta_D, r.theta_T)
+        got = page.evaluate("""() => { const m = Bokeh.documents[0].get_model_by_name('theta-revised-double-shearing');
+                                       return [Array.from(m.data.xs[0]), Array.from(m.data.ys[0])]; }""")
+        assert np.allclose(got[0], x) and np.allclose(got[1], y, atol=1e-9)
+    finally:
+        ctx.close()
+
+
+def test_a_drag_over_a_plot_scrolls_the_page(browser, server):
+    ctx, page, _ = touch_page(browser, server, 390, 844)
+    try:
+        page.evaluate("() => window.scrollTo(0, 0)")
+        plot = page.locator(".rpam-plot-theta").first
+        plot.evaluate("(el) => el.scrollIntoView({block: 'center'})")
+        page.wait_for_timeout(300)
+        rng = """() => { const f = Bokeh.documents[0].get_model_by_name('fig-theta');
+                         return [f.x_range.start, f.x_range.end, f.y_range.start, f.y_range.end]; }"""
+        before_range = page.evaluate(rng)
+        y0 = page.evaluate("() => window.scrollY")
+        box = plot.bounding_box()
+        swipe(page, box["x"] + box["width"] / 2, box["y"] + box["height"] * 0.6, -250)
+        assert page.evaluate("() => window.scrollY") > y0 + 50  # the page scrolled
+        assert page.evaluate(rng) == before_range  # the plot did not pan
+    finally:
+        ctx.close()
+
+
+DEEP_FOCUS = """() => {
+  let a = document.activeElement;
+  while (a && a.shadowRoot && a.shadowRoot.activeElement) a = a.shadowRoot.activeElement;
+  if (!a) return null;
+  const classes = [];
+  for (let n = a; n; ) {
+    classes.push(String(n.className || ''));
+    const host = n.getRootNode && n.getRootNode().host;
+    if (!host) break;
+    n = host;
+  }
+  const style = getComputedStyle(a);
+  return {tag: a.tagName, cls: classes.join(' | '), text: (a.textContent || '').trim().slice(0, 40),
+          outline: style.outlineStyle + ' ' + style.outlineWidth};
+}"""
+
+
+def tab_to(page, test, limit=120, back=False):
+    """Press Tab (Shift+Tab) until the focused element passes ``test``; returns it."""
+    for _ in range(limit):
+        page.keyboard.press("Shift+Tab" if back else "Tab")
+        f = page.evaluate(DEEP_FOCUS)
+        if f and test(f):
+            return f
+    raise AssertionError("never reached by the keyboard")
+
+
+def test_keyboard_only_phi_play_csv_and_the_element_tab(page, server):
+    page.goto(server.url)
+    page.wait_for_function(READY, timeout=30000)
+    page.wait_for_timeout(800)
+    before = page.evaluate(
+        "() => Array.from(Bokeh.documents[0].get_model_by_name('theta-revised-double-shearing').data.ys[0])")
+    # phi: its box, by Tab in layout order; the arrow key steps it (the focus ring is drawn)
+    f = tab_to(page, lambda f: f["tag"] == "INPUT" and "rpam-phi" in f["cls"])
+    assert f["outline"].split()[0] != "none"
+    page.keyboard.press("ArrowUp")
+    page.keyboard.press("Enter")
+    page.wait_for_function("() => location.search.includes('phi=35.5')", timeout=15000)
+    page.wait_for_function("""(first) => {
+        const m = Bokeh.documents[0].get_model_by_name('theta-revised-double-shearing');
+        return m.data.ys[0][m.data.ys[0].length - 1] !== first; }""", arg=float(before[-1]), timeout=15000)
+    # play: the player's play button, by Tab, pressed with the space bar
+    tab_to(page, lambda f: f["tag"] == "BUTTON" and "play" in f["cls"].split(" | ")[0].split())
+    x0 = page.evaluate("() => Bokeh.documents[0].get_model_by_name('strain-cursor').data.x[0]")
+    page.keyboard.press("Space")
+    page.wait_for_function("""(x0) => { const m = Bokeh.documents[0].get_model_by_name('strain-cursor');
+                                        return m.data.x.length > 0 && m.data.x[0] !== x0; }""", arg=x0, timeout=15000)
+    tab_to(page, lambda f: f["tag"] == "BUTTON" and "pause" in f["cls"].split(" | ")[0].split(), back=True)
+    page.keyboard.press("Space")
+    # the CSV: the download button, by Tab, with Enter
+    tab_to(page, lambda f: "rpam-download" in f["cls"])
+    with page.expect_download(timeout=30000) as dl:
+        page.keyboard.press("Enter")
+    text = open(dl.value.path()).read()
+    assert text.count("\n") > 100 and "theta_T" in text
+    # the Element tab: back to the tab headers, the arrow key, Enter
+    tab_to(page, lambda f: "bk-tab" in f["cls"].split(" | ")[0], back=True, limit=200)
+    page.keyboard.press("ArrowRight")
+    page.keyboard.press("Enter")
+    page.wait_for_function("""() => { const m = Bokeh.documents[0].get_model_by_name('element-frames');
+                                      return m && m.data.v.length > 0; }""", timeout=30000)
