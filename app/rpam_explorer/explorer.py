@@ -36,6 +36,7 @@ from .views.controls import Controls
 from .views.curves import CurvesView, preset_caption
 from .views.data import DataView
 from .views.element import ElementView
+from .views.exercise import from_link as exercise_from_link
 from .views.lockmap import LockMapView
 from .views.plots import MODEL_ORDER
 
@@ -73,6 +74,8 @@ class Explorer(Steps, pn.viewable.Viewer):
         self._busy = False
         if session_args is None and served():
             session_args = pn.state.session_args
+        # ?exercise=NAME&student=ID: the student's variant, its settings under the link's own
+        self.exercise, session_args = exercise_from_link(session_args)
         # a session that opens with the default settings is shown the process's solve of
         # them (_explore): its figures are copied already showing it (plots.Figures.copied)
         shown = _SHARED.get("defaults") if not session_args else None
@@ -346,7 +349,7 @@ class Explorer(Steps, pn.viewable.Viewer):
         loc = pn.state.location if served() else None
         if loc is None:
             return
-        search = query.write(self.settings())
+        search = query.write(self.settings()) + (self.exercise.link_suffix() if self.exercise else "")
         if loc.search != search:
             loc.search = search
 
@@ -480,7 +483,10 @@ class Explorer(Steps, pn.viewable.Viewer):
             return
         sidebar = self.controls.sidebar()
         yield
-        explorer = pn.Row(sidebar, self.curves.panel(self.controls, sidebar), sizing_mode="stretch_width")
+        main = self.curves.panel(self.controls, sidebar)
+        if self.exercise is not None:  # the student's question above the plots (views/exercise.py)
+            main.insert(1, self.exercise.panel())
+        explorer = pn.Row(sidebar, main, sizing_mode="stretch_width")
         self.curves._outer = explorer  # the one-column layouts move the sidebar into the main column
         self.curves.arrange(self.state.layout)
         yield
