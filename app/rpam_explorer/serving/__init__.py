@@ -19,6 +19,9 @@ Environment (all optional; a bad value stops ``main`` with one line and exit sta
   RPAM_PATCHES_SKIP    patches left out, comma-separated names (patches.PATCHES)
   BOKEH_VALIDATE_DOC   unset, set to ``false``: Bokeh does not re-check each new session's
                        document (the tests check it once)
+  RPAM_ANSWERS, RPAM_DATABASE_URL, RPAM_ANSWERS_DB, RPAM_ANSWERS_PER_MINUTE,
+  RPAM_TEACHER_TOKEN, RPAM_EXERCISE_SHOW_ANSWER
+                       the exercises' answers and the teacher page (answers.py, teacher.py)
 
 Why a ``*`` origin is refused: the origin check is what stops any other web page that a
 student has open from opening a websocket to this server (the server has no login) and
@@ -292,12 +295,15 @@ def main(args=None, *, port=None, address=None, extra=(), prefix="python -m app.
     with ``prefix`` (the command's name), exit status 2; so are Panel and Bokeh outside the
     supported window (compat.SUPPORTED)."""
     from .. import compat, patches
+    from . import answers
 
     try:
         cmd = argv(port=port, address=address, extra=extra) if args is None else args
         patches.settings()
         compat.check()
-    except (ConfigError, patches.PatchesConfigError, compat.UnsupportedVersions) as exc:
+        answers.settings()
+    except (ConfigError, patches.PatchesConfigError, compat.UnsupportedVersions,
+            answers.AnswersConfigError) as exc:
         print(f"{prefix}: {exc}", file=sys.stderr)
         raise SystemExit(2) from None
     from .gcpolicy import enable as gc_policy
@@ -327,6 +333,12 @@ def serve_command():
         def customize_kwargs(self, args, server_kwargs):
             kwargs = super().customize_kwargs(args, server_kwargs)
             kwargs.update(TORNADO_SETTINGS)
+            # the answers' schema made or migrated, and the teacher page's routes (Bokeh's
+            # extra_patterns; none without RPAM_TEACHER_TOKEN): answers.py, teacher.py
+            from . import answers, teacher
+
+            kwargs["extra_patterns"] = list(kwargs.get("extra_patterns") or []) + \
+                teacher.patterns(answers.start())
             return kwargs
 
     return RpamServe

@@ -392,7 +392,9 @@ def start(environ=None):
         if old is not None:
             old.close()
         _CURRENT["settings"] = s
-        _CURRENT["store"] = Store.open(s) if s.enabled else None
+        _CURRENT["store"] = store = Store.open(s) if s.enabled else None
+    if store is not None:
+        store.close()  # no connection crosses a fork (RPAM_NUM_PROCS); each process makes its own
     return s
 
 
