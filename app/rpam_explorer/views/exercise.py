@@ -41,9 +41,7 @@ def _text(raw):
 
 
 def _names():
-    from rpam._teaching.exercises import EXERCISES
-
-    return ", ".join(EXERCISES)
+    return ", ".join(rpam.EXERCISES)
 
 
 def from_link(args):
@@ -128,17 +126,17 @@ class ExerciseView:
             sizing_mode="stretch_width", margin=(0, 10), css_classes=["rpam-exercise-text"])
         unit = {"-": "no unit", "deg": "°"}.get(v.unit, v.unit)
         if v.kind == "choice":
-            self.answer = pn.widgets.Select(name="Your answer", options=["", *v.choices], value="",
+            self.answer = pn.widgets.Select(label="Your answer", options=["", *v.choices], value="",
                                             sizing_mode="stretch_width", max_width=MAX_WIDTH,
                                             css_classes=["rpam-exercise-answer"])
         else:
             label = f"Your answer ({unit}, within {v.tolerance:g})"
-            self.answer = pn.widgets.TextInput(name=label, placeholder="a number, e.g. 12.5",
+            self.answer = pn.widgets.TextInput(label=label, placeholder="a number, e.g. 12.5",
                                                max_length=answers_db.MAX_ANSWER_CHARS,
                                                sizing_mode="stretch_width", max_width=MAX_WIDTH,
                                                css_classes=["rpam-exercise-answer"])
             self.answer.param.watch(lambda e: self.submit(self.answer.value), "enter_pressed")
-        self.check_button = pn.widgets.Button(name="Check my answer", button_type="primary", width=160,
+        self.check_button = pn.widgets.Button(label="Check my answer", color="primary", width=160,
                                               css_classes=["rpam-exercise-check"])
         self.check_button.on_click(lambda e: self.submit(self.answer.value))
         self.result = pn.pane.HTML("", sizing_mode="stretch_width", margin=(0, 10),
@@ -148,7 +146,7 @@ class ExerciseView:
         if v.has_record:
             self.download = pn.widgets.FileDownload(
                 callback=self._record, filename=f"{v.exercise}-{v.student_id}.csv",
-                label="Download your record (CSV)", button_type="default", width=260,
+                label="Download your record (CSV)", width=260,
                 css_classes=["rpam-exercise-record"])
             objects.insert(1, self.download)
         objects.append(self.result)
