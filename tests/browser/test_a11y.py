@@ -46,7 +46,7 @@ def axe_file():
 def open_tab(page, title):
     """Show tab ``title`` and wait for its view (the lazy tabs are built when first shown)."""
     if title != "Explorer":
-        page.get_by_text(title, exact=True).first.click()
+        page.get_by_role("tab", name=title, exact=True).first.click()
         page.wait_for_function(
             """() => !document.querySelector('.pn-loading') ||
                      !document.querySelector('.pn-loading').checkVisibility()""", timeout=30000)

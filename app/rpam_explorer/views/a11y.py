@@ -44,6 +44,7 @@ PLAYER_BUTTONS = {"slower": "Slower", "first": "First time step", "previous": "P
 
 CSS = """
 code { color: #1d3f73; }
+.alert-warning { color: #664d03 !important; }
 :focus-visible { outline: 3px solid #1a4f8b !important; outline-offset: 2px; }
 .noUi-handle:focus, .noUi-handle:focus-visible { outline: 3px solid #1a4f8b !important; }
 @media (max-width: %(tablet)dpx), (pointer: coarse) {
@@ -64,6 +65,10 @@ code { color: #1d3f73; }
   .bk-spin-btn { display: none !important; }
   .bk-header, .bk-headers-wrapper, .bk-headers { flex-wrap: wrap; }
   :host(.bk-CanvasPanel) { overflow: hidden; }
+  /* a Row as narrow as the screen, its objects one under another where they do not fit */
+  :host(.bk-Row) { flex-wrap: wrap !important; min-width: 0 !important; }
+  :host(.bk-panel-models-layout-Column), :host(.bk-Column), :host(.bk-panel-models-tabs-Tabs) {
+    min-width: 0 !important; }
 }
 """ % {"tablet": TABLET_BELOW - 1}
 
