@@ -185,3 +185,10 @@ def test_answers_are_recorded_when_the_teacher_turns_it_on(off, tmp_path, monkey
     assert [(r.student_id, r.exercise, r.seed, r.answer, r.right) for r in rows] == [
         ("s09", "exceed-time", str(v.seed), "1", False), ("s09", "exceed-time", str(v.seed), f"{v.answer:.4f}", True)]
     assert rows[0].at.endswith("Z") and rows[0].at <= rows[1].at
+
+
+def test_enter_in_the_box_checks_the_answer(off):
+    view = ExerciseView(rpam.get_exercise("lock-phi").variant("s06"), config=answers_db.Settings())
+    view.answer.value = "3"
+    view.answer.param.trigger("enter_pressed")
+    assert view.attempts == 1 and "Not yet" in view.result.object
