@@ -326,7 +326,7 @@ def test_phone_and_tablet_layouts_are_one_column_with_a_drawer(ex):
         ex.curves.show_controls.value = False
     assert ex.figures.theta.height == 470  # the tablet's plots as the projector's
     ex.state.layout = "phone"
-    assert ex.figures.theta.height == 370  # short enough for a phone held sideways (390 px)
+    assert ex.figures.theta.height == 390 and ex.figures.theta_legend.ncols == 1  # a phone held sideways
     ex.state.layout = "full"
     assert outer.objects == [side, main] and side not in main.objects
     assert all(o.visible for o in side.objects if o is not ex.controls.more_area) and side.visible

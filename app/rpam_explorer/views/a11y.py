@@ -54,6 +54,7 @@ code { color: #1d3f73; }
   .bk-btn, button { min-width: 44px; }
   button { transform: none !important; max-width: none !important; }
   div:has(> button.play) { flex-wrap: wrap; }
+  :host(.bk-panel-models-widgets-Player) { height: auto !important; }
   label, p, li, .bk-tab, .pn-player-title, .markdown { font-size: max(14px, 1em); }
   .bk-input-group label, .bk-checkbox-group label { min-height: 44px; display: flex; align-items: center; }
   input[type=checkbox], input[type=radio] { width: 22px; height: 22px; }

@@ -43,7 +43,7 @@ X_AXES = {"t": "t [s]", "theta_D": "θ_D [°]"}
 #: Sizes of the figures: the default layout, and the projector's (1280×720, larger type).
 NORMAL = {"height": 380, "title": "13px", "label": "13px", "ticks": "11px", "legend": "11px"}
 PRESENT = {"height": 470, "title": "17px", "label": "16px", "ticks": "14px", "legend": "14px"}
-PHONE = {"height": 370, "title": "15px", "label": "14px", "ticks": "14px", "legend": "14px"}
+PHONE = {"height": 390, "title": "15px", "label": "14px", "ticks": "14px", "legend": "14px", "ncols": 1}
 NO_NOTE = "\u00a0"  # the text of the plots' note line when there is no note
 
 
@@ -573,7 +573,8 @@ class Figures(Steps):
 
     def present(self, on):
         """Larger type and plots sized for a 1280×720 projector (``on``), or the default;
-        ``on="phone"``: type as large, plots short enough for a landscape phone (390 px)."""
+        ``on="phone"``: type as large, the legends in one column, plots as high as a phone held
+        sideways (390 px)."""
         size = PHONE if on == "phone" else PRESENT if on else NORMAL
         for fig in (self.strain, self.theta, self.dev):
             _assign(fig, "height", size["height"])
@@ -583,6 +584,7 @@ class Figures(Steps):
                 _assign(axis, "major_label_text_font_size", size["ticks"])
         for legend in (self.theta_legend, self.i_legend):
             _assign(legend, "label_text_font_size", size["legend"])
+            _assign(legend, "ncols", size.get("ncols", 2))  # a phone: one column, as wide as the plot
 
     def touch(self, on):
         """No drag tool active (``on``: a finger's drag over a plot scrolls the page; the
