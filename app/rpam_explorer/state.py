@@ -86,7 +86,7 @@ class SessionState(param.Parameterized):
                             label="Plot i against")
     cursor = param.Integer(0, bounds=(0, CURSOR_STEPS), label="Time cursor")
     layout = param.Selector(default="full",
-                            objects={"Full": "full", "Projector (1280×720)": "presentation",
+                            objects={"Full": "full", "Projector": "presentation",
                                      "Phone": "phone", "Tablet": "tablet"},
                             label="Layout")
     csv_model = param.Selector(default="double-shearing",

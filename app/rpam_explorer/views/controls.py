@@ -92,7 +92,7 @@ class Controls(Steps):
                 self._number(name)
         yield
         w["x_axis"] = W.RadioButtonGroup.from_param(p.x_axis, css_classes=["rpam-x-axis"], **sl)
-        w["layout"] = W.RadioButtonGroup.from_param(p.layout, width=360, css_classes=["rpam-layout"])
+        w["layout"] = W.RadioButtonGroup.from_param(p.layout, width=300, css_classes=["rpam-layout"])
         w["cursor"] = W.Player.from_param(p.cursor, start=0, end=CURSOR_STEPS,
                                           interval=80, loop_policy="loop", width=320,
                                           show_value=False, show_loop_controls=False,

@@ -26,6 +26,9 @@ from .volume_plot import VolumeFigure, has_volume
 PRESET_NAMES = ("fig1", "fig2a", "fig2b", "fig3", "fig4a", "fig4b", "fig5")
 #: Width of each preset's button [px].
 PRESET_WIDTH = 58
+#: Styles of a text for screen readers only (in the page, out of sight).
+SR_ONLY = {"position": "absolute", "width": "1px", "height": "1px", "overflow": "hidden",
+           "clip-path": "inset(50%)", "white-space": "nowrap"}
 #: The one-column layouts (a phone's, a tablet's).
 COMPACT = ("phone", "tablet")
 
@@ -336,6 +339,12 @@ class CurvesView(Steps):
         _assign_param(self.readout, "width", None if compact else 420)
         _assign_param(self.readout, "sizing_mode", "stretch_width" if compact else None)
         self._one_column(compact)
+        # the projector's screen holds the plots alone: their words are still read (kept in the
+        # page, out of sight), the data table's button hidden
+        _assign_param(self.alt, "styles", SR_ONLY if present else {})
+        _assign_param(self.table_toggle, "visible", not present)
+        if self.table is not None:
+            _assign_param(self.table, "visible", not present and self.table_toggle.value)
         self._present = present
         if self.volume is not None:
             self._volume_row.visible = not present and bool(self.volume.src.data["xs"])
