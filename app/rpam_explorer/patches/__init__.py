@@ -5,7 +5,7 @@ The modules here replace or wrap private functions of those libraries (a last re
 for a measured cost or a correctness fix). Each entry of :data:`PATCHES` says what the patch
 works around, the private names it touches, the upstream issue or PR where there is one, the
 Panel and Bokeh versions it was checked on (its tests passed there), its tests, and its
-measured share of a served session's server CPU (None until measured).
+measured share of a served session's server CPU and why it is kept (:data:`MEASURED`).
 
 Which are in use (:func:`active`), decided once per process:
 
@@ -35,7 +35,7 @@ import importlib
 import importlib.metadata
 import logging
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 # a child of Bokeh's logger, so that the server's log shows it next to Bokeh's own lines
 log = logging.getLogger("bokeh.server.rpam_patches")
@@ -70,6 +70,8 @@ class Patch:
     replaces: tuple = ()
     #: Its measured share of a served session's server CPU (a fraction), None until measured.
     share: float | None = None
+    #: Why it is kept: "speed" (its share is at least KEEP_SHARE) or what it fixes.
+    kept_for: str = ""
 
 
 def _t(*names):
@@ -179,11 +181,6 @@ PATCHES = (
           (_P + "test_panes.py::test_panes_make_their_layout_when_first_asked_with_panels_parameters",
            _P + "test_panes.py::test_a_sessions_panes_make_no_layout_and_the_document_is_panels"),
           "panes:LayoutWhenAsked"),
-    Patch("figure_pane", "the Bokeh pane walking every model of its figure for the figure's id in CustomJS code",
-          _t("panel Bokeh._get_model", "PaneBase._models", "Design.apply_bokeh_theme_to_model"), "none filed", (LOCK,),
-          (_P + "test_panes.py::test_every_figure_of_every_view_is_shown_by_a_pane_whose_callbacks_name_no_model",
-           _P + "test_panes.py::test_a_sessions_panes_make_no_layout_and_the_document_is_panels"),
-          "panes:Figure"),
     Patch("unvalidated", "Bokeh's property checks of the values a session's build sets, the same for every session",
           _t("bokeh Property._should_validate", "Property.prepare_value (alternatives)"),
           "holoviz/panel#8547 (Panel turns Bokeh's validation off outside --dev)", (LOCK,),
@@ -229,6 +226,42 @@ PATCHES = (
            "tests/browser/test_browser.py::test_slider_move_changes_the_plotted_data"),
           "workarounds:slider_on_step"),
 )
+#: A patch that only buys speed is kept where it buys at least this share of a session's CPU.
+KEEP_SHARE = 0.03
+
+#: Each patch's measured worth: (share, kept for). The share: a served session's server CPU
+#: with that patch alone off against all on, (off - on) / on, for 40 sessions opened at once,
+#: the median of alternating rounds of ``python benchmarks/patch_share.py --rounds 3
+#: --sessions 40`` on the lock (2026-12-24, 2 cores; all on: 0.048-0.061 s a session; stock,
+#: RPAM_PATCHES=off: 0.249-0.289 s, +419 %). Rounds of one patch spread by about +-10 %
+#: on this shared machine, so a share under 10 % is a median of small differences; the
+#: patches kept for what they fix buy no CPU and were measured only to show that they cost
+#: none (their shares are within that noise; from the first, two-round run).
+MEASURED = {
+    "nodelay": (0.03, "latency: Nagle's algorithm held each update's last segment ~40 ms"),
+    "defaults": (2.00, "speed"),
+    "synced": (0.051, "speed"),
+    "modifiers": (0.074, "speed"),
+    "turns": (-0.142, "latency: the students already in keep working while a class opens "
+                      "(changes p95 within 4x their alone p50 while 40 open; 12 s before)"),
+    "pages": (0.142, "speed"),
+    "hoisted": (0.099, "speed (median of five rounds over two runs: -9 to +15 %)"),
+    "detached": (-0.071, "correctness: assertion tracebacks for a session closed mid-message"),
+    "components": (-0.027, "security: Panel's /components route imports any module a URL names"),
+    "closed": (-0.018, "correctness: two tracebacks for an update to a closed websocket"),
+    "copies": (0.286, "speed"),
+    "panes": (0.045, "speed"),
+    "unvalidated": (0.104, "speed"),
+    "in_parts": (-0.058, "latency: a session built in steps of ~15 ms between the other sessions' changes"),
+    "offline": (-0.112, "correctness: CDN stylesheets (no network in a lecture room) for sessions opened together"),
+    "notebook": (0.012, "correctness: CDN stylesheets in a notebook with inline resources"),
+    "browser": (0.018, "latency: the browser rewriting unchanged style sheets on every repaint"),
+    "drop_links": (0.008, "correctness: the link registry keeping each closed session alive (memory)"),
+    "no_debounce": (-0.044, "latency: Panel's 50 ms debounce of every browser change"),
+    "one_message": (-0.014, "latency: a change's messages queued behind the websocket's write lock"),
+    "slider_on_step": (-0.049, "correctness: a slider value off its step by round-off"),
+}
+PATCHES = tuple(replace(p, share=MEASURED[p.name][0], kept_for=MEASURED[p.name][1]) for p in PATCHES)
 BY_NAME = {p.name: p for p in PATCHES}
 
 _MISSING = object()

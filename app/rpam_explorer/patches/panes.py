@@ -19,15 +19,12 @@ sync would have left it, the first time it is read. Until then a change of a siz
 has no layout to copy to, as nothing can have seen one. What the pane's model is, what is
 serialised and how the pane is shown inside a layout are Panel's: tests/app/patches/test_panes.py checks
 that each pane's layout, when asked for (before or after changes of its parameters), has the
-parameters Panel's would have, and that a session's panes make no layout. And the explorer's
-figures are shown by :class:`Figure`, a Bokeh pane without Panel's walk over the figure's
-models for the ids in its callbacks' code, which name none.
+parameters Panel's would have, and that a session's panes make no layout.
 """
 
 from __future__ import annotations
 
 import panel as pn
-from panel.io import remove_root
 from panel.pane.base import PaneBase
 
 from . import active
@@ -106,39 +103,9 @@ class Bokeh(LayoutWhenAsked, pn.pane.Bokeh):
     _stock = pn.pane.Bokeh
 
 
-class _SkipsWalk:
-    """A Bokeh pane for a figure of the explorer's own, whose CustomJS callbacks name no model.
-
-    When Panel's Bokeh pane first shows its figure (``Bokeh._get_model``) it walks every
-    model of the figure (``select({'type': CustomJS})``, ~70 models a figure) to put the id
-    of the page's root in place of the figure's id in the code of each CustomJS callback,
-    for callbacks written against the figure's id. The explorer's callbacks are constant
-    code that names no model (plots.py's legend clicks, element_view.py's frames), so that
-    rewrite changes nothing, and the walk was half of the step of a session's build that
-    shows its figures: with it skipped, a session's build took 140.2 against 151.6 ms
-    in-process (alternating, medians of 20). This pane does what Panel's does but
-    for that walk; tests/app/patches/test_panes.py checks, for the figures of every view, that no CustomJS
-    code they hold names their id (so that Panel's rewrite would leave it as it is) and that
-    a session's document is the one Panel's panes make."""
-
-    def _get_model(self, doc, root=None, parent=None, comm=None):
-        if not active("figure_pane") or root is None or comm is not None or self.object is None:
-            return super()._get_model(doc, root, parent, comm)
-        model = self.object
-        ref = root.ref["id"]
-        if model._document and doc is not model._document:
-            remove_root(model, doc)
-        self._models[ref] = (model, parent)
-        self._design.apply_bokeh_theme_to_model(model, self.theme)
-        return model
-
-
-class _StockFigure(_SkipsWalk, pn.pane.Bokeh):
-    """Panel's Bokeh pane but for the walk (where the "panes" patch is not in use)."""
-
-
-class Figure(_SkipsWalk, Bokeh):
-    """A Bokeh pane for a figure of the explorer's own (see :class:`_SkipsWalk`), its layout
-    made when first asked for."""
-
-    _stock = _StockFigure
+#: The pane of the explorer's figures: :class:`Bokeh`. (Until 2026-12-24 a pane that also
+#: skipped Panel's walk over a figure's models for the ids in its CustomJS code, the
+#: "figure_pane" patch; measured at 1.9 % of a session's server CPU, the median of five
+#: alternating runs of benchmarks/patch_share.py, below the 3 % a speed-only patch must buy,
+#: so it was dropped.)
+Figure = Bokeh

@@ -65,29 +65,3 @@ def test_a_sessions_panes_make_no_layout_and_the_document_is_panels(monkeypatch)
         monkeypatch.setattr(panes, name, getattr(pn.pane, name))
     monkeypatch.setattr(panes, "Figure", pn.pane.Bokeh)
     assert _document_json() == ours
-
-
-def test_every_figure_of_every_view_is_shown_by_a_pane_whose_callbacks_name_no_model():
-    """panes.Figure skips Panel's rewrite of a figure's id in the code of its CustomJS
-    callbacks: every Bokeh pane of every view is one, and no callback code in their figures
-    names the figure (Panel's rewrite would leave each as it is)."""
-    from bokeh.models import CustomJS
-    from panel.pane import Bokeh
-    from panel.pane.base import PaneBase
-
-    from rpam_explorer.patches import panes
-    from rpam_explorer.explorer import LAZY_TABS
-
-    ex, doc = _opened()
-    for _, attr, _ in LAZY_TABS:
-        ex.build(attr)
-    shown = [p for p in ex.__panel__().select(PaneBase) if isinstance(p, Bokeh)]
-    assert len(shown) >= 6  # the explorer's three, the lock map's, calibration's, element's
-    js = 0
-    for pane in shown:
-        assert isinstance(pane, panes.Figure), type(pane)
-        for cb in pane.object.select({"type": CustomJS}):
-            js += 1
-            assert pane.object.ref["id"] not in cb.code
-        assert pane.object.document is doc
-    assert js >= 2  # the legends' clicks and the element's frames at least

@@ -31,7 +31,7 @@ def test_every_patch_is_checked_on_the_lock_and_names_what_it_touches():
     for p in patches.PATCHES:
         assert patches.LOCK in p.checked_on and p.touches and p.upstream and p.tests, p.name
         assert p.scope in ("process", "session") and (bool(p.replaces) == (p.scope == "process")), p.name
-        assert p.share is None or 0 <= p.share < 1, p.name
+        assert p.share is None or p.share > -1, p.name  # (off - on) / on: above -1
         for spec in p.replaces:  # every declared attribute can be found
             patches._resolve(spec)
 
@@ -238,3 +238,17 @@ def test_a_served_session_with_patches_off_gets_its_document_and_the_log_says_so
         assert f"0 of {n} patches active; {n} off (RPAM_PATCHES=off: stock behaviour)" in log
     finally:
         served.stop_server(s)
+
+
+def test_every_patch_has_its_measured_worth_and_a_speed_patch_pays():
+    """Each registered patch carries its measured share of a session's CPU and why it is kept;
+    one kept only for speed buys at least KEEP_SHARE (issue 31: drop what does not pay)."""
+    from rpam_explorer import patches
+
+    assert set(patches.MEASURED) == set(patches.BY_NAME)
+    for p in patches.PATCHES:
+        assert p.share is not None and p.kept_for, p.name
+        if p.kept_for.startswith("speed"):
+            assert p.share >= patches.KEEP_SHARE, (p.name, p.share)
+        else:
+            assert p.kept_for.split(":")[0] in ("correctness", "security", "latency"), p.name
