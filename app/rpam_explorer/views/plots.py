@@ -21,6 +21,7 @@ import rpam
 
 from ..patches import copies
 from ..steps import Steps
+from .thinning import thin, thin_band
 
 #: Drawing order of the models and their colours (base colour, palette of a family).
 MODEL_ORDER = ("double-shearing", "revised-double-shearing", "cosserat", "coaxial", "free-rotating")
@@ -89,10 +90,10 @@ def theta_data(view, model):
     cols = shades(model, len(batch))
     out = _empty_lines()
     for r, c in zip(batch, cols):
-        if r.is_band:
-            x, y = _polygon(r.theta_D, r.theta_T_lower, r.theta_T_upper)
+        if r.is_band:  # thinned for display (thinning.py): the CSV has every sample
+            x, y = _polygon(*thin_band(r.theta_D, r.theta_T_lower, r.theta_T_upper))
         else:
-            x, y = np.asarray(r.theta_D), _masked(r.theta_T)
+            x, y = thin(r.theta_D, _masked(r.theta_T))
         out["xs"].append(x)
         out["ys"].append(y)
         out["color"].append(c)
@@ -119,11 +120,11 @@ def i_data(view, model, x_axis):
     cols = shades(model, len(batch))
     out = _empty_lines()
     for r, c in zip(batch, cols):
-        if r.is_band:
+        if r.is_band:  # thinned for display (thinning.py)
             lo, hi = rpam.band_deviation(r)
-            x, y = _polygon(_x(r, x_axis), lo, hi)
+            x, y = _polygon(*thin_band(_x(r, x_axis), lo, hi))
         else:
-            x, y = _x(r, x_axis), _masked(r.i)
+            x, y = thin(_x(r, x_axis), _masked(r.i))
         out["xs"].append(x)
         out["ys"].append(y)
         out["color"].append(c)
@@ -136,8 +137,7 @@ def bounds_data(view, x_axis):
     """The +/- phi/2 bounds of i (free-rotating band, eq 23) as dashed lines."""
     out = _empty_lines()
     for r in view.bounds:
-        lo, hi = rpam.band_deviation(r)
-        x = _x(r, x_axis)
+        x, lo, hi = thin_band(_x(r, x_axis), *rpam.band_deviation(r))  # for display (thinning.py)
         label = f"±φ/2, φ = {r.params['phi']:g}°"
         for y in (lo, hi):
             out["xs"].append(x)
