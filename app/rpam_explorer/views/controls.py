@@ -14,6 +14,7 @@ import math
 
 import panel as pn
 
+from ..compat_versions import label
 from ..patches import panes
 from ..patches.workarounds import no_debounce, one_message, slider_on_step
 from ..state import CONTROLS, CURSOR_STEPS
@@ -118,7 +119,7 @@ class Controls(Steps):
         self.show_pi(state)
         state.param.watch(lambda e: self.show_pi(state), ["flow"])  # the π multiples are the field's
         # duration, integration, curve family and readout window: built when first opened
-        self.more = pn.widgets.Toggle(label=MORE_LABEL, value=False, width=300, margin=(10, 10, 5, 10),
+        self.more = pn.widgets.Toggle(**label(MORE_LABEL), value=False, width=300, margin=(10, 10, 5, 10),
                                       css_classes=["rpam-more"])
         self.more_area = None  # their Column, once built
         self.more.param.watch(self._on_more, "value")

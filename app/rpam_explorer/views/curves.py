@@ -14,6 +14,7 @@ import panel as pn
 
 import rpam
 
+from ..compat_versions import label
 from ..patches import panes
 from ..patches.workarounds import one_message
 from ..steps import Steps
@@ -272,7 +273,7 @@ class CurvesView(Steps):
         self._panes = {name: panes.Figure(fig, sizing_mode="stretch_width")
                        for name, fig in (("strain", f.strain), ("theta", f.theta), ("dev", f.dev))}
         self._rows = (pn.Row(sizing_mode="stretch_width"), pn.Row(sizing_mode="stretch_width"))
-        self.show_controls = pn.widgets.Toggle(label="Controls", value=True, width=90,
+        self.show_controls = pn.widgets.Toggle(**label("Controls"), value=True, width=90,
                                                css_classes=["rpam-show-controls"])
         self.show_controls.param.watch(lambda e: self._show_controls(e.new), "value")
         self._compact = False

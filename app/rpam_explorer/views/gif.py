@@ -26,6 +26,7 @@ from pathlib import Path
 
 import panel as pn
 
+from ..compat_versions import label
 from ..patches import panes
 
 log = logging.getLogger(__name__)
@@ -109,7 +110,7 @@ class GifMaker:
     """The "Make GIF" button, its progress and the download of one session."""
 
     def __init__(self):
-        self.button = pn.widgets.Button(label=f"Make GIF for slides ({MAX_FRAMES} frames)", width=230,
+        self.button = pn.widgets.Button(**label(f"Make GIF for slides ({MAX_FRAMES} frames)"), width=230,
                                         css_classes=["rpam-gif-make"])
         self.progress = pn.indicators.Progress(value=0, max=MAX_FRAMES, width=200, visible=False,
                                                css_classes=["rpam-gif-progress"])

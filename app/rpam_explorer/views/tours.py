@@ -13,6 +13,7 @@ import panel as pn
 
 import rpam
 
+from ..compat_versions import label
 from ..patches import panes
 from ..patches.workarounds import one_message, served
 from .plots import MODEL_ORDER
@@ -76,7 +77,7 @@ class TourPanel:
         """``place(area)`` puts the tour's panel into the page (called once, when built)."""
         self._apply = apply_settings
         self._place = place
-        self.button = pn.widgets.Button(label="Guided tour", width=110, css_classes=["rpam-tour-button"])
+        self.button = pn.widgets.Button(**label("Guided tour"), width=110, css_classes=["rpam-tour-button"])
         self.button.on_click(self._on_button)
         one_message(self.button)
         self.area = None
@@ -88,8 +89,8 @@ class TourPanel:
         names = {f"{rpam.get_tour(n).figure}: {rpam.get_tour(n).title}": n for n in rpam.TOURS}
         self.pick = pn.widgets.Select(options=names, value=next(iter(names.values())), width=380,
                                       css_classes=["rpam-tour-pick"])
-        self.back = pn.widgets.Button(label="◀ Back", width=80, css_classes=["rpam-tour-back"])
-        self.next = pn.widgets.Button(label="Next ▶", width=80, color="primary",
+        self.back = pn.widgets.Button(**label("◀ Back"), width=80, css_classes=["rpam-tour-back"])
+        self.next = pn.widgets.Button(**label("Next ▶"), width=80, color="primary",
                                       css_classes=["rpam-tour-next"])
         self.pick.param.watch(lambda e: self.start(e.new), "value")
         self.back.on_click(lambda e: self.go(self.k - 1))
