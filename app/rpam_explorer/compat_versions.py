@@ -6,6 +6,9 @@ where the public API differs between them, each a switch on what the installed l
   removed in 2.0); ``name`` before (Panel 1.8 has no ``label`` parameter on its widgets:
   ``Button(label=...)`` is a TypeError there). :func:`label` gives the keyword of the
   installed Panel.
+- A button's colour: ``color`` since Panel 1.9.0 (``button_type`` then a deprecated alias,
+  to be removed in 2.0); ``button_type`` before (Panel 1.8: ``Button(color=...)`` and
+  ``FileDownload(color=...)`` are a TypeError). :func:`button_color` gives the keyword.
 """
 
 from __future__ import annotations
@@ -20,3 +23,13 @@ def label(text):
     """``{"label": text}`` on Panel >= 1.9, ``{"name": text}`` on 1.8: a widget's text, as
     ``pn.widgets.Button(**label("Fit"), ...)``."""
     return {LABEL: text}
+
+
+#: The keyword of a Panel button's colour: "color" (Panel >= 1.9) or "button_type" (1.8).
+COLOR = "color" if "color" in pn.widgets.Button.param else "button_type"
+
+
+def button_color(name):
+    """``{"color": name}`` on Panel >= 1.9, ``{"button_type": name}`` on 1.8 (Button,
+    Toggle, FileDownload: "default", "primary", ...)."""
+    return {COLOR: name}

@@ -13,7 +13,7 @@ from bokeh.plotting import figure
 
 import rpam
 
-from ..compat_versions import label
+from ..compat_versions import button_color, label
 from ..patches import panes
 from ..patches.workarounds import one_message
 from .plots import MODEL_ORDER
@@ -89,7 +89,7 @@ class CalibrationView:
             "i_target": W.FloatInput.from_param(state.param.i_target, css_classes=["rpam-i_target"], **sl),
             "cal_tol": W.FloatInput.from_param(state.param.cal_tol, css_classes=["rpam-cal_tol"], **sl),
         }
-        self.button = W.Button(**label("Calibrate h (rpam.calibrate_h)"), color="primary", width=300,
+        self.button = W.Button(**label("Calibrate h (rpam.calibrate_h)"), **button_color("primary"), width=300,
                                css_classes=["rpam-calibrate"])
         self.button.on_click(lambda e: self.calibrate())
         self.use_h = W.Button(**label("Use this h in the explorer"), width=300, disabled=True,

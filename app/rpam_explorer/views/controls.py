@@ -14,7 +14,7 @@ import math
 
 import panel as pn
 
-from ..compat_versions import label
+from ..compat_versions import button_color, label
 from ..patches import panes
 from ..patches.workarounds import no_debounce, one_message, slider_on_step
 from ..state import CONTROLS, CURSOR_STEPS
@@ -101,7 +101,7 @@ class Controls(Steps):
                                           css_classes=["rpam-player"])
         w["csv_model"] = W.Select.from_param(p.csv_model, css_classes=["rpam-csv-model"], **sl)
         self.download = W.FileDownload(callback=csv_download, filename="rpam.csv",
-                                       label="Download CSV of what is plotted", color="primary",
+                                       label="Download CSV of what is plotted", **button_color("primary"),
                                        width=300, css_classes=["rpam-download"])
         yield
         # a control's message pane is made the first time it has a message (most sessions

@@ -25,7 +25,7 @@ from panel.io import hold
 
 import rpam
 
-from ..compat_versions import label
+from ..compat_versions import button_color, label
 from ..patches import panes
 from ..patches.workarounds import one_message
 from ..state import FLOW_LABELS, FLOW_SETTINGS, flow_settings
@@ -164,7 +164,7 @@ class DataView:
             "compare_models": W.CheckBoxGroup.from_param(p.compare_models, inline=False,
                                                          css_classes=["rpam-compare-models"]),
         }
-        self.fit_button = W.Button(**label("Fit (rpam.fit)"), color="primary", width=320,
+        self.fit_button = W.Button(**label("Fit (rpam.fit)"), **button_color("primary"), width=320,
                                    css_classes=["rpam-fit"], disabled=True)
         self.fit_button.on_click(lambda e: self.fit())
         self.use = W.Button(**label("Use these values in the explorer"), width=320, disabled=True,

@@ -13,7 +13,7 @@ import panel as pn
 
 import rpam
 
-from ..compat_versions import label
+from ..compat_versions import button_color, label
 from ..patches import panes
 from ..patches.workarounds import one_message, served
 from .plots import MODEL_ORDER
@@ -90,7 +90,7 @@ class TourPanel:
         self.pick = pn.widgets.Select(options=names, value=next(iter(names.values())), width=380,
                                       css_classes=["rpam-tour-pick"])
         self.back = pn.widgets.Button(**label("◀ Back"), width=80, css_classes=["rpam-tour-back"])
-        self.next = pn.widgets.Button(**label("Next ▶"), width=80, color="primary",
+        self.next = pn.widgets.Button(**label("Next ▶"), width=80, **button_color("primary"),
                                       css_classes=["rpam-tour-next"])
         self.pick.param.watch(lambda e: self.start(e.new), "value")
         self.back.on_click(lambda e: self.go(self.k - 1))
