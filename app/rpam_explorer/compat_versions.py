@@ -9,6 +9,10 @@ where the public API differs between them, each a switch on what the installed l
 - A button's colour: ``color`` since Panel 1.9.0 (``button_type`` then a deprecated alias,
   to be removed in 2.0); ``button_type`` before (Panel 1.8: ``Button(color=...)`` and
   ``FileDownload(color=...)`` are a TypeError). :func:`button_color` gives the keyword.
+- Bokeh's ``perform_error_diagnostics`` setting (BOKEH_PERFORM_ERROR_DIAGNOSTICS) came in
+  Bokeh 3.9.0; Bokeh 3.7 and 3.8 have no such setting (and always check a callback's
+  signature). :func:`bokeh_setting` gives a setting, or None where the installed Bokeh has
+  none.
 """
 
 from __future__ import annotations
@@ -33,3 +37,11 @@ def button_color(name):
     """``{"color": name}`` on Panel >= 1.9, ``{"button_type": name}`` on 1.8 (Button,
     Toggle, FileDownload: "default", "primary", ...)."""
     return {COLOR: name}
+
+
+def bokeh_setting(name):
+    """Bokeh's setting ``name`` (``bokeh.settings.settings.<name>``), or None where the
+    installed Bokeh has no such setting (``perform_error_diagnostics`` before Bokeh 3.9)."""
+    from bokeh.settings import settings
+
+    return getattr(settings, name, None)

@@ -275,12 +275,16 @@ def pin_bokeh_settings():
     ``settings.<name>.set_value``). Each read goes through Bokeh's order of precedence (user
     value, config files, environment, defaults), about 7 µs, and a session makes about a
     thousand of them; in the served process none of those sources changes while it serves,
-    so the value is the same. Returns {name: value}."""
-    from bokeh.settings import settings
+    so the value is the same. A setting the installed Bokeh does not have is left out
+    (``perform_error_diagnostics`` came in Bokeh 3.9: compat_versions.bokeh_setting).
+    Returns {name: value}."""
+    from ..compat_versions import bokeh_setting
 
     pinned = {}
     for name in PINNED_SETTINGS:
-        setting = getattr(settings, name)
+        setting = bokeh_setting(name)
+        if setting is None:
+            continue
         pinned[name] = value = setting()
         setting.set_value(value)
     return pinned
