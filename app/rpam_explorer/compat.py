@@ -15,7 +15,7 @@ import re
 #: {distribution: (lowest supported, first unsupported)}; None: no upper bound.
 SUPPORTED = {
     "panel": ("1.8.0", "2"),
-    "bokeh": ("3.7.0", "4"),
+    "bokeh": ("3.7.1", "4"),  # 3.7.0: bokeh#14429, a tab built later fails in BokehJS (fixed by #14430)
     "param": ("2.1", None),
     "holoviews": ("1.19", None),
 }

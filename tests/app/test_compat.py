@@ -6,18 +6,18 @@ import pytest
 pytest.importorskip("panel")
 from rpam_explorer import compat  # noqa: E402
 
-FIX = 'pip install "panel>=1.8.0,<2" "bokeh>=3.7.0,<4"'
+FIX = 'pip install "panel>=1.8.0,<2" "bokeh>=3.7.1,<4"'
 
 
 @pytest.mark.parametrize("panel,bokeh,ok", [
-    ("1.9.6", "3.9.2", True), ("1.8.0", "3.7.0", True), ("1.8.10", "3.8.2", True),
-    ("1.6.3", "3.6.3", False), ("2.0.0", "3.9.2", False), ("1.9.6", "4.0.0", False), ("1.9.6", "3.7.0rc1", True),
+    ("1.9.6", "3.9.2", True), ("1.8.0", "3.7.1", True), ("1.8.0", "3.7.0", False), ("1.8.10", "3.8.2", True),
+    ("1.6.3", "3.6.3", False), ("2.0.0", "3.9.2", False), ("1.9.6", "4.0.0", False), ("1.9.6", "3.7.1rc1", True),
 ])
 def test_the_window_is_checked_against_the_installed_versions(panel, bokeh, ok):
     message = compat.problem({"panel": panel, "bokeh": bokeh})
     assert (message is None) == ok
     if not ok:
-        assert message == (f"the explorer supports Panel >=1.8.0,<2, Bokeh >=3.7.0,<4; installed: Panel {panel}, "
+        assert message == (f"the explorer supports Panel >=1.8.0,<2, Bokeh >=3.7.1,<4; installed: Panel {panel}, "
                            f"Bokeh {bokeh}. Fix: {FIX}")
         with pytest.raises(compat.UnsupportedVersions, match="^the explorer supports"):
             compat.check({"panel": panel, "bokeh": bokeh})
