@@ -140,7 +140,7 @@ class CurvesView(Steps):
         # the plots in words (rpam.describe_plots), a live region read when it changes
         # (views/a11y.py), and the "Data table" of what is plotted, made when first opened
         self.alt = panes.HTML("", css_classes=["rpam-alt"], margin=(0, 10), sizing_mode="stretch_width")
-        self.table_toggle = pn.widgets.Toggle(label="Data table of what is plotted", value=False, width=300,
+        self.table_toggle = pn.widgets.Toggle(**label("Data table of what is plotted"), value=False, width=300,
                                               css_classes=["rpam-table-toggle"], margin=(5, 10))
         self.table = None
         self._x_axis = "t"
