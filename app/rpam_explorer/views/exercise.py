@@ -24,6 +24,7 @@ import panel as pn
 
 import rpam
 
+from ..compat_versions import button_color, label
 from ..query import _show
 from ..query import _text as _link_text
 from ..serving import answers as answers_db
@@ -126,17 +127,17 @@ class ExerciseView:
             sizing_mode="stretch_width", margin=(0, 10), css_classes=["rpam-exercise-text"])
         unit = {"-": "no unit", "deg": "°"}.get(v.unit, v.unit)
         if v.kind == "choice":
-            self.answer = pn.widgets.Select(label="Your answer", options=["", *v.choices], value="",
+            self.answer = pn.widgets.Select(**label("Your answer"), options=["", *v.choices], value="",
                                             sizing_mode="stretch_width", max_width=MAX_WIDTH,
                                             css_classes=["rpam-exercise-answer"])
         else:
-            label = f"Your answer ({unit}, within {v.tolerance:g})"
-            self.answer = pn.widgets.TextInput(label=label, placeholder="a number, e.g. 12.5",
+            text = f"Your answer ({unit}, within {v.tolerance:g})"
+            self.answer = pn.widgets.TextInput(**label(text), placeholder="a number, e.g. 12.5",
                                                max_length=answers_db.MAX_ANSWER_CHARS,
                                                sizing_mode="stretch_width", max_width=MAX_WIDTH,
                                                css_classes=["rpam-exercise-answer"])
             self.answer.param.watch(lambda e: self.submit(self.answer.value), "enter_pressed")
-        self.check_button = pn.widgets.Button(label="Check my answer", color="primary", width=160,
+        self.check_button = pn.widgets.Button(**label("Check my answer"), **button_color("primary"), width=160,
                                               css_classes=["rpam-exercise-check"])
         self.check_button.on_click(lambda e: self.submit(self.answer.value))
         self.result = pn.pane.HTML("", sizing_mode="stretch_width", margin=(0, 10),
