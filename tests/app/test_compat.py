@@ -55,3 +55,52 @@ def test_the_commands_stop_with_one_line_and_status_2(old, capsys, prefix):
     assert stop.value.code == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith(f"{prefix}: the explorer supports") and FIX in err
+
+
+def _widget_keywords_of_panel_19(tree):
+    """(line, call, keyword) of every Panel widget made with ``label=`` or ``color=``: the
+    keywords that came in Panel 1.9 (compat_versions.label / button_color give them)."""
+    import ast
+
+    found = []
+    for node in ast.walk(tree):
+        if not isinstance(node, ast.Call):
+            continue
+        f = node.func
+        chain = []
+        while isinstance(f, ast.Attribute):
+            chain.append(f.attr)
+            f = f.value
+        if isinstance(f, ast.Name):
+            chain.append(f.id)
+        chain = chain[::-1]
+        panel_widget = (chain[:2] == ["pn", "widgets"] and len(chain) == 3) or (chain[:1] == ["W"] and len(chain) == 2)
+        if not panel_widget:
+            continue
+        for kw in node.keywords:
+            if kw.arg in ("label", "color") and not (chain[-1] == "FileDownload" and kw.arg == "label"):
+                found.append((node.lineno, ".".join(chain), kw.arg))
+    return found
+
+
+def test_no_widget_is_made_with_a_keyword_panel_18_lacks():
+    """The explorer runs on Panel 1.8, whose widgets have no ``label`` and no ``color``
+    (Button(label=...) was a TypeError there): every widget of app/ gets them through
+    compat_versions (FileDownload's own ``label`` is in both)."""
+    import ast
+    from pathlib import Path
+
+    app = Path(__file__).resolve().parents[2] / "app"
+    found = {}
+    for path in sorted(app.rglob("*.py")):
+        hits = _widget_keywords_of_panel_19(ast.parse(path.read_text(), str(path)))
+        if hits:
+            found[str(path.relative_to(app))] = hits
+    assert not found, found
+
+
+def test_the_keyword_check_sees_a_panel_19_keyword():
+    import ast
+
+    code = "import panel as pn\nW = pn.widgets\nb = pn.widgets.Button(label='x')\nc = W.Toggle(color='primary')\n"
+    assert [k for _, _, k in _widget_keywords_of_panel_19(ast.parse(code))] == ["label", "color"]
