@@ -35,6 +35,25 @@ if ! command -v yade >/dev/null 2>&1; then
     echo "tests/run.sh: yade is missing and cannot be installed here (not root): the DEM run tests skip" >&2
   fi
 fi
+# The answers' tests (tests/app/test_answers.py) use a real PostgreSQL where Debian's can be
+# installed and started (as root): role rpam, database rpam_test on 127.0.0.1:5432
+# (RPAM_TEST_POSTGRES_URL); elsewhere they skip with one line.
+if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+  if ! command -v pg_ctlcluster >/dev/null 2>&1; then
+    apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends postgresql >/dev/null \
+      || echo "tests/run.sh: postgresql could not be installed: the PostgreSQL answers tests skip" >&2
+  fi
+  if command -v pg_ctlcluster >/dev/null 2>&1; then
+    pg_lsclusters -h 2>/dev/null | awk 'NR==1 {print $1, $2}' | while read -r ver name; do
+      pg_ctlcluster "$ver" "$name" start >/dev/null 2>&1 || true
+    done || true
+    su postgres -c "psql -qtAc \"SELECT 1 FROM pg_roles WHERE rolname = 'rpam'\"" 2>/dev/null | grep -q 1 \
+      || su postgres -c "psql -qc \"CREATE ROLE rpam LOGIN PASSWORD 'rpam'\"" >/dev/null 2>&1 || true
+    su postgres -c "psql -qtAc \"SELECT 1 FROM pg_database WHERE datname = 'rpam_test'\"" 2>/dev/null | grep -q 1 \
+      || su postgres -c "createdb -O rpam rpam_test" >/dev/null 2>&1 || true
+  fi
+fi
 # The compatibility job (issue 31): a venv from the package registry with the oldest supported
 # Panel/Bokeh/param/HoloViews, no lock (every top-level package pinned, so that the build is the
 # same each time; what they pull in is pip's choice), the package installed into it from this

@@ -97,7 +97,10 @@ if req.get("render"):
     out["json_bytes"] = len(json.dumps(doc.to_json(), default=str))
 for key, kw in req.get("solve", {}).items():
     r = rpam.solve("double-shearing", **kw)
-    out[key] = {"theta_T": r.theta_T.tolist(), "csv": r.to_csv()}
+    # what the plots draw: rpam's curve thinned for display (views/thinning.py; the CSV has every sample)
+    from rpam_explorer.views.thinning import thin
+    drawn = thin(np.asarray(r.theta_D, dtype=float), np.ma.filled(np.ma.asarray(r.theta_T, dtype=float), np.nan))[1]
+    out[key] = {"theta_T": r.theta_T.tolist(), "drawn": np.asarray(drawn, dtype=float).tolist(), "csv": r.to_csv()}
 if "element" in req:
     t, kw = req["element"]
     r = rpam.solve("double-shearing", **kw)
@@ -183,7 +186,7 @@ def _link(page):
 def test_explorer_renders_in_process(smoke):
     got = in_python(smoke, render=True, solve={"at35": {"phi": 35.0}})
     assert got["n_models"] > 100 and got["json_bytes"] > 10_000
-    np.testing.assert_array_equal(got["theta"], got["at35"]["theta_T"])
+    np.testing.assert_array_equal(got["theta"], got["at35"]["drawn"])
     print(smoke.which, got["versions"])
 
 
@@ -195,7 +198,7 @@ def test_the_page_gets_its_plots(smoke):
     except Exception:
         pytest.fail(f"no plots in {READY_MS / 1000:.0f} s ({smoke.which}); page errors {smoke.errors}; "
                     f"server log: {smoke.log()}")
-    want = in_python(smoke, solve={"at35": {"phi": 35.0}})["at35"]["theta_T"]
+    want = in_python(smoke, solve={"at35": {"phi": 35.0}})["at35"]["drawn"]
     np.testing.assert_array_equal(pagekit.ys(page, "theta-double-shearing"), want)
 
 
@@ -210,7 +213,7 @@ def test_moving_phi_plots_rpams_theta_T(smoke):
                            timeout=15000)
     phi = float(_link(page)["phi"])
     assert phi == pytest.approx(34.5, abs=1e-9)  # one step of 0.5 down (to round-off without the patch)
-    want = in_python(smoke, solve={"moved": {"phi": phi}})["moved"]["theta_T"]
+    want = in_python(smoke, solve={"moved": {"phi": phi}})["moved"]["drawn"]
     np.testing.assert_array_equal(pagekit.ys(page, "theta-double-shearing"), want)
 
 
