@@ -268,3 +268,24 @@ def test_a_fresh_session_pays_only_for_the_tabs_shell(monkeypatch):
     assert {"theta-data", "i-data"} <= names
     doc.validate()
 
+
+
+def test_a_shipped_dem_run_loads_in_a_click_with_its_loading_from_the_file(ex, dv):
+    """The Data tab lists rpam's shipped DEM runs (rpam.dataset_names); the button loads the
+    chosen one as its file would upload: rpam.read_measured's arrays, the loading (flow and its
+    parameters) from the file's metadata; an unknown name is one message, the data kept."""
+    names = rpam.dataset_names()
+    assert names and dv.dataset.options == names
+    dv.dataset.value = "rpam-dense-a0.4"
+    dv.dataset_button.clicks += 1
+    want = rpam.load_dataset("rpam-dense-a0.4")
+    m = dv.measured
+    assert m is not None and dv.from_meta and m.n == want.n
+    assert np.array_equal(m.t, want.t) and np.array_equal(m.theta_T, want.theta_T)
+    assert m.loading["flow"] == "rpam" and m.loading == want.loading
+    th = ex.figures.src_theta_data.data
+    assert np.array_equal(th["x"], want.theta_D) and np.array_equal(th["y"], want.theta_T)
+    assert "rpam-dense-a0.4.csv" in dv.info.object
+    assert dv.load_dataset("no-such-run") is None
+    assert "no-such-run" in dv.message.object and "rpam-dense-a0.4" in dv.message.object
+    assert dv.measured is m  # the run loaded before is kept

@@ -155,6 +155,12 @@ class DataView:
             "ignored, so an <code>rpam solve</code> output with noise added is a measured series. "
             "The loading is the file's rpam metadata, else the explorer's flow settings. "
             f"At most {mb:g} MB here.</p>", css_classes=["rpam-data-note"], margin=(0, 10), width=340)
+        # rpam's shipped DEM runs (rpam.dataset_names): one loads in a click, as an upload of its file
+        self.dataset = W.Select(**label("Or a DEM assembly shipped with rpam"), options=rpam.dataset_names(),
+                                css_classes=["rpam-dataset"], **sl)
+        self.dataset_button = W.Button(**label("Load this run"), width=320, css_classes=["rpam-dataset-load"],
+                                       disabled=not self.dataset.options)
+        self.dataset_button.on_click(lambda e: self.load_dataset(self.dataset.value))
         self.info = panes.HTML("<p>No data loaded.</p>", css_classes=["rpam-data-info"], margin=(0, 10))
         self.message = panes.Alert("", alert_type="danger", visible=False, margin=(0, 10),
                                    css_classes=["rpam-message", "rpam-msg-data"])
@@ -179,13 +185,26 @@ class DataView:
         self.fit_text = panes.HTML("", css_classes=["rpam-fit-result"], margin=(0, 10))
         self.applied = panes.HTML("", css_classes=["rpam-fit-applied"], margin=(0, 10))
         self.ranking = panes.HTML("", css_classes=["rpam-ranking-table"], margin=(0, 10))
-        for w in [*self.widgets.values(), self.fit_button, self.use, self.compare_button]:
+        for w in [*self.widgets.values(), self.fit_button, self.use, self.compare_button,
+                  self.dataset, self.dataset_button]:
             one_message(w)
 
     # --- the upload -------------------------------------------------------------------------
     def explorer_loading(self):
         """The explorer's flow settings as rpam's loading keywords."""
         return flow_settings(self.state.current())
+
+    def load_dataset(self, name):
+        """Load the shipped DEM run ``name`` (rpam.dataset_path) as an upload of its file would
+        be: its loading comes from the file's metadata. Returns the rpam.Measured, or None (a
+        message)."""
+        try:
+            path = rpam.dataset_path(name)
+            with open(path, "rb") as f:
+                data = f.read()
+        except rpam.ParameterError as err:
+            return self._refuse(str(err))
+        return self.receive(f"{name}.csv", data)
 
     def receive(self, name, data):
         """Read the upload ``data`` (bytes) with rpam and draw its points. Returns the
@@ -334,7 +353,7 @@ class DataView:
     def panel(self):
         w = self.widgets
         left = pn.Column(panes.Markdown(INTRO, margin=(0, 10), width=340), self.note, self.dropper,
-                         self.message, self.info, width=360)
+                         self.dataset, self.dataset_button, self.message, self.info, width=360)
         fit = pn.Column(panes.Markdown("### Fit", margin=(0, 10)), w["model"], w["free"], self.fit_button,
                         self.fit_text, self.use, self.applied, self.download, width=460)
         ranking = pn.Column(panes.Markdown("### Compare models", margin=(0, 10)), w["compare_models"],
