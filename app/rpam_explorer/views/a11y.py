@@ -68,6 +68,8 @@ code { color: #1d3f73; }
   :host(.bk-CanvasPanel) { overflow: hidden; }
   /* a Row as narrow as the screen, its objects one under another where they do not fit */
   :host(.bk-Row) { flex-wrap: wrap !important; min-width: 0 !important; }
+  .bk-inline { flex-wrap: wrap !important; }
+  :host(.bk-CheckboxGroup), :host(.bk-RadioGroup) { min-width: 0 !important; max-width: 100%%; }
   :host(.bk-panel-models-layout-Column), :host(.bk-Column), :host(.bk-panel-models-tabs-Tabs) {
     min-width: 0 !important; }
 }
