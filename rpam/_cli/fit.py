@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 
 from .solve import add_flow_arguments
-from .._fitting.fit import COMPARE_MODELS, FIT_PARAMETERS, compare, fit
+from .._fitting.fit import COMPARE_MODELS, ERRORS, FIT_PARAMETERS, compare, fit
 from .._fitting.measured import LOADING_KEYWORDS, read_measured
 from .._solving.validate import ParameterError
 
@@ -21,7 +21,10 @@ def add_parser(sub):
         "with --compare, fit several models and rank them by AIC against the coaxial baseline. "
         "Residuals are taken modulo 180 deg. The loading comes from the file's rpam metadata "
         "(an `rpam solve` output), else from the flow flags, which also override the metadata. "
-        "Prints each estimate and its interval first ('h = 1.93', 'interval = [1.88, 1.98]'). "
+        "Prints each estimate and its interval first ('h = 1.93', 'interval = [1.88, 1.98]'), then the "
+        "rest: the residuals' lag-1 autocorrelation, the effective sample size and the error model "
+        "(--errors), and a 'warning = ...' line when correlated residuals make the white-noise "
+        "interval unreliable. "
         "Angles in degrees.",
     )
     p.add_argument("data", metavar="DATA", help="the measured CSV file")
@@ -40,6 +43,11 @@ def add_parser(sub):
                    help="a start value of a free parameter, e.g. h=3 (repeatable; a grid of starts is "
                    "used as well)")
     p.add_argument("--level", type=float, default=0.95, help="confidence level of the intervals (default: 0.95)")
+    p.add_argument("--errors", choices=ERRORS, default="auto",
+                   help="the error model of the likelihood: white (independent errors), ar1 (consecutive "
+                   "errors correlated, rho estimated with the parameters) or auto (default: ar1 when the "
+                   "white-noise fit's residuals have a significant lag-1 autocorrelation, else white); "
+                   "the output gives the autocorrelation, the effective sample size and a warning line")
     p.add_argument("--phi", type=float, help="fixed angle of internal friction [deg] (default: the file's "
                    "metadata, else 35)")
     p.add_argument("--h", type=float, help="fixed h of revised-double-shearing [-] (default: the file's metadata)")
@@ -75,7 +83,7 @@ def run(args):
     if args.compare:
         if args.start:
             raise ParameterError("start", args.start[0], "only without --compare")
-        out = compare(data, models=args.models, free=args.free, level=args.level, **fixed)
+        out = compare(data, models=args.models, free=args.free, level=args.level, errors=args.errors, **fixed)
     else:
         if args.model is None:
             raise ParameterError("model", None, "required without --compare: one of " + ", ".join(FIT_PARAMETERS))
@@ -84,7 +92,8 @@ def run(args):
         from .._fitting.fit import FIT_DEFAULT_FREE
 
         free = tuple(args.free) if args.free else FIT_DEFAULT_FREE[args.model]
-        out = fit(data, args.model, free, start=_starts(args.start) or None, level=args.level, **fixed)
+        out = fit(data, args.model, free, start=_starts(args.start) or None, level=args.level, errors=args.errors,
+                  **fixed)
     text = out.to_json() + "\n" if args.json else out.summary() + "\n"
     if args.output:
         out.to_csv(args.output)

@@ -74,6 +74,20 @@ GRID_TOL = 1e-8
 N_STARTS = 3
 #: Smallest residual variance [deg^2] (a noise-free fit with unknown sigma: the solver's precision).
 VAR_FLOOR = 1e-20
+#: The error models of :func:`fit` and :func:`compare`: ``auto`` (AR(1) when the residuals of
+#: the white-noise fit have a significant lag-1 autocorrelation, else white), ``white``, ``ar1``.
+ERRORS = ("auto", "white", "ar1")
+#: Largest |rho| of the AR(1) error model (rho -> 1 is a random walk, not a stationary noise).
+RHO_MAX = 0.999
+#: Grid of rho before the golden-section search of its maximum likelihood.
+RHO_GRID = 41
+#: Two-sided level of the test of the lag-1 autocorrelation that ``errors="auto"`` makes.
+AUTO_ALPHA = 0.05
+#: Residuals with an RMS at or below this [deg] are the integrator's round-off (tolerance 1e-12
+#: relative in radians), not noise: ``errors="auto"`` keeps white noise for them.
+NOISE_FLOOR_DEG = 1e-9
+#: An effective sample size below this: even the AR(1) interval is approximate (said in the warning).
+N_EFF_FEW = 10
 
 
 # --- results ----------------------------------------------------------------------------
@@ -263,6 +277,21 @@ class FitResult:
     profiles : Mapping of str -> tuple of ndarray
         For each free parameter, the points (values, statistic) where its profile was
         evaluated (sorted by value), for a plot of the profile.
+    errors : str
+        The error model of the likelihood: ``"white"`` (independent errors) or ``"ar1"``
+        (consecutive residuals correlated by ``rho``, estimated jointly; k counts it).
+    rho : float
+        The AR(1) coefficient (maximum likelihood, with the parameters); nan with white noise.
+    autocorrelation : float
+        The lag-1 autocorrelation of the residuals (divided by sigma when given),
+        sum r_k r_(k-1) / sum r_k^2.
+    n_effective : float
+        The effective sample size n (1 - rho) / (1 + rho), with ``rho`` (AR(1)) or the
+        lag-1 autocorrelation (white); n where that is <= 0.
+    warning : str
+        One line when the residuals' autocorrelation is significant (the white-noise
+        interval is then unreliable: too narrow for a positive one), saying what was done;
+        "" otherwise.
     """
 
     model: str
@@ -294,6 +323,11 @@ class FitResult:
     result: Result | None = None
     nfev: int = 0
     profiles: Mapping[str, tuple] = field(default_factory=dict)
+    errors: str = "white"
+    rho: float = math.nan
+    autocorrelation: float = math.nan
+    n_effective: float = math.nan
+    warning: str = ""
 
     def __post_init__(self):
         for name in ("fitted", "residuals", "valid"):
@@ -326,6 +360,13 @@ class FitResult:
         lab = "" if iv.closed or iv.text() == "not computed" else f" ({iv.label})"
         return f"interval = {iv.text()}{unit}{lab}"
 
+    def residuals_text(self) -> str:
+        """``residuals = lag-1 autocorrelation 0.88, effective sample size 13 of 201; errors =
+        AR(1), rho = 0.87``: the correlation of the residuals and the error model used."""
+        err = "white noise" if self.errors == "white" else f"AR(1), rho = {self.rho:.3f}"
+        return (f"residuals = lag-1 autocorrelation {_num(self.autocorrelation, 3)}, effective sample size "
+                f"{self.n_effective:.0f} of {self.n}; errors = {err}")
+
     def summary(self) -> str:
         """The text the CLI prints: each estimate and its interval first, then the rest."""
         lines = []
@@ -344,6 +385,9 @@ class FitResult:
                f"sigma estimated = {_num(self.sigma)} deg")
         lines.append(f"data = {self.data.source}: {self.n} points of {self.data.column}, {sig}")
         lines.append(f"rms = {_num(self.rms)} deg")
+        lines.append(self.residuals_text())
+        if self.warning:
+            lines.append(f"warning = {self.warning}")
         if self.chi2 is not None:
             lines.append(f"chi2 = {_num(self.chi2)} (reduced {_num(self.sigma ** 2)})")
         lines.append(f"aic = {_num(self.aic)}, bic = {_num(self.bic)} (log L = {_num(self.log_likelihood)}, k = {self.k})")
@@ -372,6 +416,8 @@ class FitResult:
             "log_likelihood": _json_num(self.log_likelihood), "aic": _json_num(self.aic),
             "bic": _json_num(self.bic), "level": self.level, "statistic": self.statistic,
             "converged": self.converged, "message": self.message, "nfev": self.nfev,
+            "errors": self.errors, "rho": _json_num(self.rho), "autocorrelation": _json_num(self.autocorrelation),
+            "n_effective": _json_num(self.n_effective), "warning": self.warning,
             "command": None if self.result is None else self.result.command(),
         }
 
@@ -404,7 +450,9 @@ class FitResult:
         meta += [("n", str(self.n)), ("k", str(self.k)), ("rms_deg", _r(self.rms)), ("sigma_known", str(self.sigma_known)),
                  ("sigma", _r(self.sigma)), ("aic", _r(self.aic)), ("bic", _r(self.bic)),
                  ("log_likelihood", _r(self.log_likelihood)), ("level", _r(self.level)),
-                 ("statistic", self.statistic), ("converged", str(self.converged)),
+                 ("statistic", self.statistic), ("errors", self.errors), ("rho", _r(self.rho)),
+                 ("autocorrelation", _r(self.autocorrelation)), ("n_effective", _r(self.n_effective)),
+                 ("warning", self.warning), ("converged", str(self.converged)),
                  ("message", self.message), ("model", self.model), ("flow", self.loading["flow"])]
         for name in FLOW_PARAMETERS[self.loading["flow"]]:
             key = PARAM_COLUMNS[name][0]
@@ -458,12 +506,20 @@ class Comparison:
         AIC - min AIC of each fit, in the order of ``fits``.
     weights : tuple of float
         Akaike weights exp(-delta/2) / sum exp(-delta/2), in the order of ``fits``.
+    errors : str
+        The error model every fit of the ranking used (``"white"`` or ``"ar1"``): one for
+        all, so that the AICs compare.
+    warning : str
+        One line when the residuals of the best white-noise fit are significantly
+        autocorrelated (what was done about it); "" otherwise.
     """
 
     fits: tuple
     baseline: str
     delta_aic: tuple
     weights: tuple
+    errors: str = "white"
+    warning: str = ""
 
     @property
     def best(self) -> FitResult:
@@ -504,6 +560,8 @@ class Comparison:
                 "estimates": {k: _json_num(v) for k, v in f.estimates.items()}, "k": f.k, "n": f.n,
                 "rms_deg": f.rms, "aic": f.aic, "delta_aic": d, "weight": w, "bic": f.bic,
                 "beats_baseline": self.beats_baseline(f.model), "converged": f.converged,
+                "errors": f.errors, "rho": f.rho, "autocorrelation": f.autocorrelation,
+                "n_effective": f.n_effective,
             })
         return out
 
@@ -525,6 +583,16 @@ class Comparison:
         lines.append(f"data = {d.source}: {d.n} points of {d.column}, {sig}; flow = {_loading_text(self.fits[0].loading)}")
         lines.append(f"ranked by AIC = -2 log L + 2 k; weight = exp(-dAIC/2) / sum; every model must beat "
                      f"{self.baseline} (no parameter)")
+        b = self.fits[0]
+        err = ("white noise" if self.errors == "white" else
+               "AR(1) for every model (rho estimated with each; k counts it)")
+        lines.append(f"errors = {err}; {b.model}: rho = {_num(b.rho, 3)}, lag-1 autocorrelation "
+                     f"{_num(b.autocorrelation, 3)}, effective sample size {b.n_effective:.0f} of {b.n}"
+                     if self.errors == "ar1" else
+                     f"errors = {err}; {b.model}: lag-1 autocorrelation {_num(b.autocorrelation, 3)}, "
+                     f"effective sample size {b.n_effective:.0f} of {b.n}")
+        if self.warning:
+            lines.append(f"warning = {self.warning}")
         notes = [f"{f.model}: {f.message}" for f in self.fits if not f.converged]
         lines += [f"not converged: {n}" for n in notes]
         return "\n".join(lines)
@@ -536,9 +604,10 @@ class Comparison:
         """The table and every fit, for JSON."""
         rows = self.rows()
         for r in rows:
-            for key in ("rms_deg", "aic", "delta_aic", "weight", "bic"):
+            for key in ("rms_deg", "aic", "delta_aic", "weight", "bic", "rho", "autocorrelation", "n_effective"):
                 r[key] = _json_num(r[key])
-        return {"baseline": self.baseline, "ranking": rows, "fits": [f.as_dict() for f in self.fits]}
+        return {"baseline": self.baseline, "errors": self.errors, "warning": self.warning, "ranking": rows,
+                "fits": [f.as_dict() for f in self.fits]}
 
     def to_json(self) -> str:
         """:meth:`as_dict` as JSON text."""
@@ -560,13 +629,15 @@ class Comparison:
         """
         buf = io.StringIO()
         buf.write(f"# baseline: {self.baseline}\n")
-        buf.write("rank,model,free,estimates,k,n,rms_deg,aic,delta_aic,weight,bic,beats_baseline,converged\n")
+        buf.write("rank,model,free,estimates,k,n,rms_deg,aic,delta_aic,weight,bic,beats_baseline,converged,"
+                  "errors,rho,autocorrelation,n_effective\n")
         for r in self.rows():
             est = " ".join(f"{k}={_r(v)}" for k, v in r["estimates"].items())
             beat = "" if r["beats_baseline"] is None else str(r["beats_baseline"])
             buf.write(",".join([str(r["rank"]), r["model"], " ".join(r["free"]), est, str(r["k"]), str(r["n"]),
                                 _r(r["rms_deg"]), _r(r["aic"]), _r(r["delta_aic"]), _r(r["weight"]),
-                                _r(r["bic"]), beat, str(r["converged"])]) + "\n")
+                                _r(r["bic"]), beat, str(r["converged"]), r["errors"], _r(r["rho"]), _r(r["autocorrelation"]),
+                                _r(r["n_effective"])]) + "\n")
         text = buf.getvalue()
         if path is not None:
             write_text_atomic(path, text)
@@ -620,6 +691,15 @@ class _Problem:
         self.n = t.size
         self.nfev = 0
         self.theta_D = data.theta_D
+        # the AR(1) error model (off: white noise, the least squares of before): consecutive
+        # points correlated by rho, by rho ** (dt / median dt) where the spacing is uneven
+        self.ar1 = False
+        self._last = None  # (x bytes, rho) of the last fun(x), for jac_w(x)
+        dt = np.diff(t)
+        ratio = dt / np.median(dt) if dt.size else dt
+        self.dt_ratio = None if np.allclose(ratio, 1.0, rtol=1e-6, atol=0.0) else ratio
+        self.L_min = float(np.sum(np.log1p(-RHO_MAX ** (2.0 * (np.ones(dt.size) if self.dt_ratio is None
+                                                                 else self.dt_ratio)))))
         if spec.kind == "rate":
             self.pieces = fl.pieces(float(t[-1]))
             if self.pieces is not None:
@@ -700,16 +780,113 @@ class _Problem:
         return np.where(valid, r, 90.0), pred, valid
 
     def cost(self, X, tol=None):
-        """(m,) chi2 (sigma known) or sum r^2 [deg^2] of each row of X (``tol``: as in predict)."""
+        """(m,) chi2 (sigma known) or sum r^2 [deg^2] of each row of X (``tol``: as in predict).
+        With the AR(1) error model, rho maximised out for each row: sum e^2 + L (sigma known)
+        or sum e^2 exp(L / n) (sigma estimated), e the whitened residuals, L = sum ln(1 - rho_k^2),
+        so that the profile statistic (:func:`_statistic`) is the likelihood ratio."""
         r, _, _ = self.residuals(X, tol)
         if self.w is not None:
             r = r * self.w
+        if self.ar1:
+            return self.ar1_cost(r, self.rho_of(r))
         return np.sum(r * r, axis=1)
 
     def fun(self, x):
         r, _, _ = self.residuals(x[None, :])
         r = r[0]
-        return r * self.w if self.w is not None else r
+        z = r * self.w if self.w is not None else r
+        if not self.ar1:
+            return z
+        rho = self.rho_of(z[None, :])
+        e = self.whiten(z[None, :], rho)[0]
+        _, L = self.ar1_sums(z[None, :], rho)
+        self._last = (x.tobytes(), rho, float(L[0]))
+        if self.w is not None:  # sum f^2 = sum e^2 + L - L_min: the cost up to a constant
+            return np.append(e, math.sqrt(max(float(L[0]) - self.L_min, 0.0)))
+        return e * math.exp(float(L[0]) / (2 * self.n))
+
+    # --- the AR(1) error model --------------------------------------------------------------
+    def _rho_k(self, rho):
+        """(m, n-1) the correlation of each point with the one before, for rho (m,)."""
+        rho = np.asarray(rho, dtype=float)[:, None]
+        if self.dt_ratio is None:
+            return np.broadcast_to(rho, (rho.shape[0], self.n - 1))
+        return np.sign(rho) * np.abs(rho) ** self.dt_ratio[None, :]
+
+    def ar1_sums(self, z, rho):
+        """(sum e^2, L) of each row of z (m, n) at rho (m,): e the whitened residuals
+        (e_1 = z_1, e_k = (z_k - rho_k z_{k-1}) / sqrt(1 - rho_k^2)), L = sum ln(1 - rho_k^2)."""
+        rk = self._rho_k(rho)
+        d = z[:, 1:] - rk * z[:, :-1]
+        q = 1.0 - rk * rk
+        return z[:, 0] ** 2 + np.sum(d * d / q, axis=1), np.sum(np.log(q), axis=1)
+
+    def _ar1_objective(self, S, L):
+        if self.w is not None:  # -2 log L up to a constant
+            return S + L
+        return np.log(np.maximum(S, VAR_FLOOR)) + L / self.n  # (-2 log L - const) / n
+
+    def ar1_cost(self, z, rho):
+        S, L = self.ar1_sums(z, rho)
+        if self.w is not None:
+            return S + L
+        return np.maximum(S, VAR_FLOOR) * np.exp(L / self.n)
+
+    def rho_of(self, z):
+        """(m,) the maximum-likelihood rho in [-RHO_MAX, RHO_MAX] for each row of z (m, n) (sigma
+        given, or maximised out): the best of a grid, then a golden-section search around it."""
+        m = z.shape[0]
+        if self.dt_ratio is None:  # three sums per row, then every rho costs O(1)
+            z0, A = z[:, 0] ** 2, np.sum(z[:, 1:] ** 2, axis=1)
+            B, C = np.sum(z[:, 1:] * z[:, :-1], axis=1), np.sum(z[:, :-1] ** 2, axis=1)
+
+            def obj(rho):
+                q = 1.0 - rho * rho
+                S = z0 + np.maximum(A - 2.0 * rho * B + rho * rho * C, 0.0) / q
+                return self._ar1_objective(S, (self.n - 1) * np.log(q))
+        else:
+            def obj(rho):
+                return self._ar1_objective(*self.ar1_sums(z, rho))
+        grid = np.linspace(-RHO_MAX, RHO_MAX, RHO_GRID)
+        vals = np.stack([obj(np.full(m, g)) for g in grid], axis=1)
+        j = np.argmin(vals, axis=1)
+        a, b = grid[np.maximum(j - 1, 0)], grid[np.minimum(j + 1, RHO_GRID - 1)]
+        g = (math.sqrt(5.0) - 1.0) / 2.0
+        c, d = b - g * (b - a), a + g * (b - a)
+        fc, fd = obj(c), obj(d)
+        for _ in range(60):  # the bracket shrinks to 0.05 * 0.618^60 ~ 1e-14
+            left = fc < fd
+            b = np.where(left, d, b)
+            a = np.where(left, a, c)
+            c2, d2 = b - g * (b - a), a + g * (b - a)
+            c, d = c2, d2
+            fc, fd = obj(c), obj(d)
+        rho = 0.5 * (a + b)
+        best = grid[j]  # the grid's end points (|rho| = RHO_MAX) are not inside the bracket's search
+        return np.where(obj(best) < obj(rho), best, rho)
+
+    def whiten(self, z, rho):
+        """(m, n) the whitened rows of z at rho (m,)."""
+        rk = self._rho_k(rho)
+        e = np.empty_like(z, dtype=float)
+        e[:, 0] = z[:, 0]
+        e[:, 1:] = (z[:, 1:] - rk * z[:, :-1]) / np.sqrt(1.0 - rk * rk)
+        return e
+
+    def jac_w(self, x, idx=None):
+        """The Jacobian of the model values as :meth:`jac_pred` gives it, transformed as
+        :meth:`fun` transforms the residuals (the same array for white noise)."""
+        J = self.jac_pred(x, idx)
+        if not self.ar1:
+            return J
+        if self._last is None or self._last[0] != x.tobytes():
+            self.fun(x)
+        _, rho, L = self._last
+        p = J.shape[1]
+        Jw = self.whiten(J.T, np.repeat(rho, p)).T
+        if self.w is not None:  # the row of sqrt(L - L_min): constant in x at the rho of x
+            return np.vstack([Jw, np.zeros((1, p))])
+        return Jw * math.exp(L / (2 * self.n))
 
     def jac_pred(self, x, idx=None):
         """d model / d x[idx] (n, len(idx)) by central differences (one-sided at a bound),
@@ -752,7 +929,7 @@ def _least_squares(prob, x0, fixed_idx=None, fixed_val=None):
         return prob.fun(full(z))
 
     def jac(z):
-        return -prob.jac_pred(full(z), sub)
+        return -prob.jac_w(full(z), sub)
 
     res = least_squares(fun, x0[sub], jac=jac, bounds=(prob.lo[sub], prob.hi[sub]), method="trf",
                         x_scale="jac", xtol=1e-10, ftol=1e-10, gtol=1e-10, max_nfev=200)
@@ -878,7 +1055,7 @@ def _to_public(name, v):
 def _stderr(prob, x, cost):
     """Standard errors (internal units) from the Jacobian at x, and whether J is rank-deficient."""
     k = x.size
-    J = prob.jac_pred(x)
+    J = prob.jac_w(x)
     dof = prob.n - k
     s2 = 1.0 if prob.w is not None else (cost / dof if dof > 0 else math.nan)
     U, S, Vt = np.linalg.svd(J, full_matrices=False)
@@ -895,7 +1072,8 @@ def _stderr(prob, x, cost):
     return se, deficient
 
 
-def fit(data, model, free=("h",), *, start=None, level=0.95, intervals=True, multistart=True, **fixed):
+def fit(data, model, free=("h",), *, start=None, level=0.95, intervals=True, multistart=True, errors="auto",
+        **fixed):
     """Fit the free parameters of one model to a measured series.
 
     The model is solved at the data's times (compiled Dormand-Prince, tolerance 1e-12)
@@ -926,6 +1104,16 @@ def fit(data, model, free=("h",), *, start=None, level=0.95, intervals=True, mul
         ``not computed``, faster).
     multistart : bool
         Also start from the best grid points (default True).
+    errors : {"auto", "white", "ar1"}
+        The error model of the likelihood. ``"white"``: independent Gaussian errors (the
+        least squares above). ``"ar1"``: consecutive errors correlated, e_k = rho e_(k-1) +
+        innovation (rho ** (dt / median dt) at uneven spacing), the exact Gaussian AR(1)
+        likelihood with the first point's stationary variance; rho in [-0.999, 0.999] is
+        estimated with the parameters and maximised out of every profile, and counts in k.
+        ``"auto"`` (default): the white-noise fit, kept as it is unless the lag-1
+        autocorrelation of its residuals is significant (|r1| > 1.96 / sqrt(n)), then the AR(1)
+        fit. The result reports the autocorrelation, the effective sample size and a
+        one-line ``warning``.
     **fixed
         Values of the parameters held fixed, as in :func:`rpam.solve`: ``phi``, ``h``,
         ``theta0``, ``chi`` [deg except h] (default: the data's metadata, else the section
@@ -986,6 +1174,7 @@ def fit(data, model, free=("h",), *, start=None, level=0.95, intervals=True, mul
     level = V.real_scalar("level", level)
     if not 0.0 < level < 1.0:
         raise ParameterError("level", level, "0 < level < 1")
+    errors = _errors(errors)
     data = _data_with_loading(data, loading)
     for name in free:
         if fixed.get(name) is not None:
@@ -995,7 +1184,7 @@ def fit(data, model, free=("h",), *, start=None, level=0.95, intervals=True, mul
     for name in start:
         if name not in free:
             raise ParameterError("start", name, "start values of free parameters: " + (", ".join(free) or "none"))
-    n_est = len(free) + (0 if data.sigma is not None else 1)
+    n_est = len(free) + (0 if data.sigma is not None else 1) + (1 if errors == "ar1" else 0)
     if data.n <= n_est:
         raise ParameterError("data", data.source, f"more than {n_est} points to fit {n_est} parameter(s)",
                              f"it has {data.n}")
@@ -1028,116 +1217,208 @@ def fit(data, model, free=("h",), *, start=None, level=0.95, intervals=True, mul
     fl, _, _ = build_flow(solve_loading["flow"], defaults=_defaults(), isochoric=True,
                           **{k: v for k, v in solve_loading.items() if k != "flow"})
 
-    prob = _Problem(data, spec, fl, free, fixed_v,
-                    [(_to_internal(nm, b[0]), _to_internal(nm, b[1])) for nm, b in bounds_pub.items()])
-    notes = []
-    q = float(chi2_dist.ppf(level, 1))
-    known = data.sigma is not None
-    x, cost, res = np.zeros(0), None, None
-    converged, opt_msg = True, "nothing to fit: the model has no free parameter"
-    profiles = {}
-    ivs = {}
-    if free:
-        x, cost, res = _optimise(prob, free, start, multistart, bounds_pub)
-        converged = bool(res.status > 0)
-        opt_msg = res.message
-        for attempt in range(MAX_RESTARTS + 1):
-            if not intervals:
-                break
-            better = None
-            profiles, ivs = {}, {}
-            se, _ = _stderr(prob, x, cost)
-            for j, name in enumerate(free):
-                out = _profile(prob, j, x, cost, se[j], q, known, bounds_pub[name], name, level,
-                               _nuisance_axes(free, j, bounds_pub))
-                if out[0] == "better":
-                    better = out[1]
+    def run(ar1, start):
+        """The fit with white noise (ar1 False: the least squares of before, bit for bit) or
+        the AR(1) error model."""
+        prob = _Problem(data, spec, fl, free, fixed_v,
+                        [(_to_internal(nm, b[0]), _to_internal(nm, b[1])) for nm, b in bounds_pub.items()])
+        prob.ar1 = ar1
+        notes = []
+        q = float(chi2_dist.ppf(level, 1))
+        known = data.sigma is not None
+        x, cost, res = np.zeros(0), None, None
+        converged, opt_msg = True, "nothing to fit: the model has no free parameter"
+        profiles = {}
+        ivs = {}
+        if free:
+            x, cost, res = _optimise(prob, free, start, multistart, bounds_pub)
+            converged = bool(res.status > 0)
+            opt_msg = res.message
+            for attempt in range(MAX_RESTARTS + 1):
+                if not intervals:
                     break
-                ivs[name], profiles[name] = out[1], out[2]
-            if better is None:
-                break
-            x2, c2, res2 = _least_squares(prob, better)
-            if c2 < cost:
-                x, cost, res = x2, c2, res2
-                opt_msg = res.message
-            if attempt == MAX_RESTARTS:
-                converged = False
-                notes.append("the profile keeps finding better fits: the likelihood is rugged (several "
-                             "minima); the estimate may not be the best")
-    if not free:
-        cost = float(prob.cost(np.zeros((1, 0)))[0])
-    else:  # an estimate within round-off of a bound is the bound (0, not 4e-20)
-        tol = 1e-10 * np.maximum(1.0, np.abs(prob.lo)), 1e-10 * np.maximum(1.0, np.abs(prob.hi))
-        snapped = np.where(x - prob.lo <= tol[0], prob.lo, np.where(prob.hi - x <= tol[1], prob.hi, x))
-        if not np.array_equal(snapped, x):
-            c2 = float(prob.cost(snapped[None, :])[0])
-            if c2 <= cost + 1e-9 * max(1.0, cost):
-                x, cost = snapped, c2
-    se, deficient = _stderr(prob, x, cost) if free else (np.zeros(0), False)
-    if not intervals or not free:
-        ivs = {name: Interval(math.nan, math.nan, "not computed", "not computed", level,
-                              bounds_pub[name][0], bounds_pub[name][1]) for name in free}
+                better = None
+                profiles, ivs = {}, {}
+                se, _ = _stderr(prob, x, cost)
+                for j, name in enumerate(free):
+                    out = _profile(prob, j, x, cost, se[j], q, known, bounds_pub[name], name, level,
+                                   _nuisance_axes(free, j, bounds_pub))
+                    if out[0] == "better":
+                        better = out[1]
+                        break
+                    ivs[name], profiles[name] = out[1], out[2]
+                if better is None:
+                    break
+                x2, c2, res2 = _least_squares(prob, better)
+                if c2 < cost:
+                    x, cost, res = x2, c2, res2
+                    opt_msg = res.message
+                if attempt == MAX_RESTARTS:
+                    converged = False
+                    notes.append("the profile keeps finding better fits: the likelihood is rugged (several "
+                                 "minima); the estimate may not be the best")
+        if not free:
+            cost = float(prob.cost(np.zeros((1, 0)))[0])
+        else:  # an estimate within round-off of a bound is the bound (0, not 4e-20)
+            tol = 1e-10 * np.maximum(1.0, np.abs(prob.lo)), 1e-10 * np.maximum(1.0, np.abs(prob.hi))
+            snapped = np.where(x - prob.lo <= tol[0], prob.lo, np.where(prob.hi - x <= tol[1], prob.hi, x))
+            if not np.array_equal(snapped, x):
+                c2 = float(prob.cost(snapped[None, :])[0])
+                if c2 <= cost + 1e-9 * max(1.0, cost):
+                    x, cost = snapped, c2
+        se, deficient = _stderr(prob, x, cost) if free else (np.zeros(0), False)
+        if not intervals or not free:
+            ivs = {name: Interval(math.nan, math.nan, "not computed", "not computed", level,
+                                  bounds_pub[name][0], bounds_pub[name][1]) for name in free}
 
-    # --- the numbers of the fit ----------------------------------------------------------
-    r, pred, valid = prob.residuals(x[None, :])
-    r, pred, valid = r[0], pred[0], valid[0]
-    n = prob.n
-    sse = float(np.sum(r * r))
-    k = len(free) + (0 if known else 1)
-    if known:
-        chi2v = float(np.sum((r / data.sigma) ** 2))
-        m2ll = chi2v + float(np.sum(np.log(2 * math.pi * data.sigma ** 2)))
-        sigma = math.sqrt(chi2v / (n - len(free))) if n > len(free) else math.nan
-        statistic = f"delta chi2 <= {q:.3f} (chi-square(1) at {level:g}; sigma given per point)"
+        # --- the numbers of the fit ----------------------------------------------------------
+        r, pred, valid = prob.residuals(x[None, :])
+        r, pred, valid = r[0], pred[0], valid[0]
+        n = prob.n
+        sse = float(np.sum(r * r))
+        k = len(free) + (0 if known else 1) + (1 if ar1 else 0)
+        z = r / data.sigma if known else r
+        r1 = _lag1(z)
+        rho = math.nan
+        if ar1:
+            rho_a = prob.rho_of(z[None, :])
+            rho = float(rho_a[0])
+            S_e, L_e = (float(v[0]) for v in prob.ar1_sums(z[None, :], rho_a))
+        if known:
+            chi2v = float(np.sum((r / data.sigma) ** 2))
+            base = S_e + L_e if ar1 else chi2v
+            m2ll = base + float(np.sum(np.log(2 * math.pi * data.sigma ** 2)))
+            sigma = math.sqrt(chi2v / (n - len(free))) if n > len(free) else math.nan
+            statistic = (f"delta chi2 <= {q:.3f} (chi-square(1) at {level:g}; sigma given per point)" if not ar1 else
+                         f"delta(-2 log L) <= {q:.3f} (likelihood ratio with the AR(1) rho maximised out, "
+                         f"chi-square(1) at {level:g}; sigma given per point)")
+        else:
+            chi2v = None
+            var = max((S_e if ar1 else sse) / n, VAR_FLOOR)
+            m2ll = n * math.log(2 * math.pi * var) + n + (L_e if ar1 else 0.0)
+            sigma = math.sqrt(sse / (n - len(free))) if n > len(free) else math.nan
+            statistic = (f"n ln(S/S_min) <= {q:.3f} (likelihood ratio with sigma estimated, chi-square(1) "
+                         f"at {level:g}; S = sum of squared residuals)" if not ar1 else
+                         f"n ln(S/S_min) <= {q:.3f} (likelihood ratio with sigma and the AR(1) rho maximised "
+                         f"out, chi-square(1) at {level:g}; S = sum of squared whitened residuals x "
+                         f"(prod (1 - rho_k^2))^(1/n))")
+        n_eff = _n_effective(n, rho if ar1 else r1)
+        estimates = {name: _to_public(name, x[j]) for j, name in enumerate(free)}
+        stderr = {name: (math.degrees(se[j]) if name in _ANGLES else float(se[j])) for j, name in enumerate(free)}
+
+        # --- notes ---------------------------------------------------------------------------
+        coupled = [p for p in free if p in ("h", "phi", "chi")]
+        if len(coupled) > 1:
+            how = {"rate": "c = -h cos(chi) / (2 sin(phi - chi)) (eq 25b)" if spec.uses_h else
+                   "c = cos(chi) / (2 sin(phi - chi)) (eq 17b)",
+                   "explicit": "sin(phi - chi) / cos(chi) (eq 34b with chi)"}[spec.kind]
+            notes.append(f"{', '.join(coupled)} are not separately identifiable: theta_T depends on them only "
+                         f"through {how}")
+        elif deficient:
+            notes.append("the Jacobian is rank-deficient: some parameters are not identifiable from these data")
+        for j, name in enumerate(free):
+            lo, hi = prob.lo[j], prob.hi[j]
+            if x[j] <= lo + 1e-9 * max(1.0, abs(lo)) or x[j] >= hi - 1e-9 * max(1.0, abs(hi)):
+                notes.append(f"{name} is at its bound {_to_public(name, lo if x[j] <= lo + 1e-9 * max(1, abs(lo)) else hi):g}")
+        if not valid.all():
+            notes.append(f"{int((~valid).sum())} of {n} points have no real solution of the model (residual 90 deg)")
+        if spec.kind == "rate" and np.any(np.abs(prob.coefficient(x[None, :])) >= prob.c_max):
+            notes.append("the coefficient reached the work bound of an adaptive solve and was held there")
+        if ar1 and abs(rho) >= RHO_MAX * (1 - 1e-9):
+            notes.append(f"the AR(1) rho is at its bound {math.copysign(RHO_MAX, rho):g}: the residuals drift "
+                         "rather than scatter about the model")
+        message = "; ".join([str(opt_msg)] + notes)
+
+        # --- the best-fit Result -------------------------------------------------------------
+        params = dict(fixed_v)
+        params.update(estimates)
+        uniform = data.n >= 2 and data.t[0] == 0.0 and np.allclose(
+            data.t, np.linspace(0.0, t_last, data.n), rtol=0, atol=1e-9 * max(1.0, t_last))
+        n_points = data.n if uniform and data.n <= V.LIMITS["n_points"][1] else 2001
+        try:
+            best = solve(model, **_solve_params(model, params), **solve_loading, t_end=t_last, n_points=n_points)
+        except ParameterError as exc:  # pragma: no cover - the work bound at a clipped coefficient
+            best = None
+            message += f"; no best-fit Result: {exc}"
+        return FitResult(
+            model=model, free=free, estimates=estimates, stderr=stderr, intervals=ivs,
+            parameters=_solve_params(model, params), fixed=fixed_v, loading=data.loading, data=data,
+            fitted=pred, residuals=r, valid=valid, n=n, k=k, sigma_known=known, sigma=sigma, chi2=chi2v,
+            sse=sse, rms=math.sqrt(sse / n), log_likelihood=-0.5 * m2ll, aic=m2ll + 2 * k,
+            bic=m2ll + k * math.log(n), level=level, statistic=statistic, converged=converged, message=message,
+            result=best, nfev=prob.nfev, profiles=profiles, errors="ar1" if ar1 else "white", rho=rho,
+            autocorrelation=r1, n_effective=n_eff,
+        )
+
+    if errors == "white":
+        out = run(False, start)
+    elif errors == "ar1":
+        out = run(True, start)
     else:
-        chi2v = None
-        var = max(sse / n, VAR_FLOOR)
-        m2ll = n * math.log(2 * math.pi * var) + n
-        sigma = math.sqrt(sse / (n - len(free))) if n > len(free) else math.nan
-        statistic = (f"n ln(S/S_min) <= {q:.3f} (likelihood ratio with sigma estimated, chi-square(1) "
-                     f"at {level:g}; S = sum of squared residuals)")
-    estimates = {name: _to_public(name, x[j]) for j, name in enumerate(free)}
-    stderr = {name: (math.degrees(se[j]) if name in _ANGLES else float(se[j])) for j, name in enumerate(free)}
+        white = run(False, start)
+        if _correlated(white):
+            out = run(True, {**white.estimates, **start} if free else start)
+            return replace(out, warning=_warning(out, white))
+        out = white
+    return replace(out, warning=_warning(out))
 
-    # --- notes ---------------------------------------------------------------------------
-    coupled = [p for p in free if p in ("h", "phi", "chi")]
-    if len(coupled) > 1:
-        how = {"rate": "c = -h cos(chi) / (2 sin(phi - chi)) (eq 25b)" if spec.uses_h else
-               "c = cos(chi) / (2 sin(phi - chi)) (eq 17b)",
-               "explicit": "sin(phi - chi) / cos(chi) (eq 34b with chi)"}[spec.kind]
-        notes.append(f"{', '.join(coupled)} are not separately identifiable: theta_T depends on them only "
-                     f"through {how}")
-    elif deficient:
-        notes.append("the Jacobian is rank-deficient: some parameters are not identifiable from these data")
-    for j, name in enumerate(free):
-        lo, hi = prob.lo[j], prob.hi[j]
-        if x[j] <= lo + 1e-9 * max(1.0, abs(lo)) or x[j] >= hi - 1e-9 * max(1.0, abs(hi)):
-            notes.append(f"{name} is at its bound {_to_public(name, lo if x[j] <= lo + 1e-9 * max(1, abs(lo)) else hi):g}")
-    if not valid.all():
-        notes.append(f"{int((~valid).sum())} of {n} points have no real solution of the model (residual 90 deg)")
-    if spec.kind == "rate" and np.any(np.abs(prob.coefficient(x[None, :])) >= prob.c_max):
-        notes.append("the coefficient reached the work bound of an adaptive solve and was held there")
-    message = "; ".join([str(opt_msg)] + notes)
 
-    # --- the best-fit Result -------------------------------------------------------------
-    params = dict(fixed_v)
-    params.update(estimates)
-    uniform = data.n >= 2 and data.t[0] == 0.0 and np.allclose(
-        data.t, np.linspace(0.0, t_last, data.n), rtol=0, atol=1e-9 * max(1.0, t_last))
-    n_points = data.n if uniform and data.n <= V.LIMITS["n_points"][1] else 2001
-    try:
-        best = solve(model, **_solve_params(model, params), **solve_loading, t_end=t_last, n_points=n_points)
-    except ParameterError as exc:  # pragma: no cover - the work bound at a clipped coefficient
-        best = None
-        message += f"; no best-fit Result: {exc}"
-    return FitResult(
-        model=model, free=free, estimates=estimates, stderr=stderr, intervals=ivs,
-        parameters=_solve_params(model, params), fixed=fixed_v, loading=data.loading, data=data,
-        fitted=pred, residuals=r, valid=valid, n=n, k=k, sigma_known=known, sigma=sigma, chi2=chi2v,
-        sse=sse, rms=math.sqrt(sse / n), log_likelihood=-0.5 * m2ll, aic=m2ll + 2 * k,
-        bic=m2ll + k * math.log(n), level=level, statistic=statistic, converged=converged, message=message,
-        result=best, nfev=prob.nfev, profiles=profiles,
-    )
+def _errors(errors):
+    if errors not in ERRORS:
+        raise ParameterError("errors", errors, "one of " + ", ".join(repr(e) for e in ERRORS))
+    return errors
+
+
+def _lag1(z):
+    """The lag-1 autocorrelation of the residuals z, sum z_k z_(k-1) / sum z_k^2 (not centred:
+    an offset of every residual is a correlation too); nan for fewer than 2 or all zero."""
+    z = np.asarray(z, dtype=float)
+    den = float(np.sum(z * z))
+    if z.size < 2 or den == 0.0:
+        return math.nan
+    return float(np.sum(z[1:] * z[:-1]) / den)
+
+
+def _n_effective(n, rho):
+    """n (1 - rho) / (1 + rho) for rho > 0 (the sample size of independent points that pins
+    a mean down as well), else n."""
+    if not math.isfinite(rho) or rho <= 0.0:
+        return float(n)
+    return float(n * (1.0 - rho) / (1.0 + rho))
+
+
+def _significant(r1, n):
+    """Is a lag-1 autocorrelation r1 of n white residuals significant (two-sided, AUTO_ALPHA)?"""
+    from scipy.stats import norm
+
+    return math.isfinite(r1) and abs(r1) > float(norm.ppf(1.0 - AUTO_ALPHA / 2.0)) / math.sqrt(n)
+
+
+def _correlated(f):
+    """Does the white-noise fit ``f`` show correlated residuals (beyond the integrator's round-off)?"""
+    return f.rms > NOISE_FLOOR_DEG and _significant(f.autocorrelation, f.n)
+
+
+def _warning(f, white=None):
+    """The one line that says when correlated residuals make the white-noise interval
+    unreliable ("" when they do not). ``white``: the white-noise fit that made ``f`` (AR(1))
+    be chosen, whose residuals are then the ones described."""
+    src = f if white is None else white
+    if not _correlated(src):
+        return ""
+    what = (f"residuals correlated (lag-1 autocorrelation {src.autocorrelation:.2f}, effective sample size "
+            f"{src.n_effective:.0f} of {src.n})")
+    if f.errors == "white":
+        if f.autocorrelation < 0:
+            return what + ": the white-noise interval is too wide; errors='ar1' (--errors ar1) accounts for it"
+        return what + ": the white-noise interval is too narrow; use errors='ar1' (--errors ar1)"
+    line = (what + f": the white-noise interval is unreliable; the intervals use the AR(1) error model "
+            f"(rho = {f.rho:.3f})")
+    if abs(f.rho) >= RHO_MAX * (1 - 1e-9):
+        line += "; rho is at its bound: the residuals drift (a misfit), the interval is unreliable either way"
+    elif f.n_effective < N_EFF_FEW:
+        line += f"; with fewer than {N_EFF_FEW} effective points even that interval is approximate"
+    return line
 
 
 def _defaults():
@@ -1278,7 +1559,7 @@ def _profile(prob, j, x_hat, cost_min, se, q, known, bounds, name, level, axes):
 
 
 # --- comparing models ---------------------------------------------------------------------
-def compare(data, models=None, *, free=None, intervals=False, level=0.95, **fixed):
+def compare(data, models=None, *, free=None, intervals=False, level=0.95, errors="auto", **fixed):
     """Fit several models to one series and rank them by AIC, with Akaike weights.
 
     The coaxial model (theta_T = theta_D, no parameter) is the baseline: it is always
@@ -1299,6 +1580,11 @@ def compare(data, models=None, *, free=None, intervals=False, level=0.95, **fixe
         Compute each fit's profile intervals (default False: the ranking needs none).
     level : float
         Confidence level of the intervals.
+    errors : {"auto", "white", "ar1"}
+        The error model of every fit (one for all, so that the AICs compare): ``"white"``,
+        ``"ar1"`` (as in :func:`fit`), or ``"auto"`` (default): white noise unless the
+        residuals of the model ranked first with white noise have a significant lag-1
+        autocorrelation, then every model is fitted again with AR(1) errors and ranked so.
     **fixed
         As in :func:`fit`; each model receives the parameters it has.
 
@@ -1319,6 +1605,7 @@ def compare(data, models=None, *, free=None, intervals=False, level=0.95, **fixe
     exp(-delta_m / 2) / sum_j exp(-delta_j / 2), delta_m = AIC_m - min AIC.
     """
     loading = {k: fixed.pop(k) for k in list(fixed) if k in LOADING_KEYWORDS}
+    errors = _errors(errors)
     data = _data_with_loading(data, loading)
     if models is None:
         models = COMPARE_MODELS
@@ -1331,19 +1618,36 @@ def compare(data, models=None, *, free=None, intervals=False, level=0.95, **fixe
             names.append(spec.name)
     if COMPARE_BASELINE not in names:
         names.insert(0, COMPARE_BASELINE)
-    fits = []
-    for m in names:
-        if free is None:
-            fr = FIT_DEFAULT_FREE[m]
-        elif isinstance(free, Mapping):
-            fr = free.get(m, FIT_DEFAULT_FREE[m])
-        else:
-            fr = tuple(p for p in ((free,) if isinstance(free, str) else free) if p in FIT_PARAMETERS[m])
-        kw = {p: v for p, v in fixed.items() if p in FIT_PARAMETERS[m] and p not in fr}
-        fits.append(fit(data, m, fr, intervals=intervals, level=level, **kw))
-    fits.sort(key=lambda f: f.aic)
+    def fit_all(err, starts=None):
+        fits = []
+        for m in names:
+            if free is None:
+                fr = FIT_DEFAULT_FREE[m]
+            elif isinstance(free, Mapping):
+                fr = free.get(m, FIT_DEFAULT_FREE[m])
+            else:
+                fr = tuple(p for p in ((free,) if isinstance(free, str) else free) if p in FIT_PARAMETERS[m])
+            kw = {p: v for p, v in fixed.items() if p in FIT_PARAMETERS[m] and p not in fr}
+            st = None if starts is None or not fr else dict(starts[m])
+            fits.append(fit(data, m, fr, intervals=intervals, level=level, errors=err, start=st, **kw))
+        fits.sort(key=lambda f: f.aic)
+        return fits
+
+    fits = fit_all("ar1" if errors == "ar1" else "white")
+    warning = _warning(fits[0])
+    if errors == "auto" and _correlated(fits[0]):
+        white = fits[0]
+        fits = fit_all("ar1", {f.model: f.estimates for f in fits})
+        warning = _warning(fits[0], white)
+        if warning:
+            warning = (f"{white.model} (first with white noise): " + warning.replace(
+                "; the intervals use the AR(1)", "; every model is fitted and ranked with the AR(1)", 1)
+                .replace("(rho = ", f"({fits[0].model}: rho = ", 1))
+    elif warning:
+        warning = f"{fits[0].model}: {warning}"
     a0 = fits[0].aic
     delta = tuple(f.aic - a0 for f in fits)
     ew = np.exp(-0.5 * np.array(delta))
     weights = tuple(float(w) for w in ew / ew.sum())
-    return Comparison(fits=tuple(fits), baseline=COMPARE_BASELINE, delta_aic=delta, weights=weights)
+    return Comparison(fits=tuple(fits), baseline=COMPARE_BASELINE, delta_aic=delta, weights=weights,
+                      errors=fits[0].errors, warning=warning)
