@@ -512,6 +512,11 @@ class Comparison:
     warning : str
         One line when the residuals of the best white-noise fit are significantly
         autocorrelated (what was done about it); "" otherwise.
+    rho : float
+        With AR(1) errors, the one rho every model was fitted with: the maximum-likelihood
+        rho of ``rho_model`` (nan with white noise).
+    rho_model : str
+        The model whose AR(1) fit gave ``rho`` ("" with white noise).
     """
 
     fits: tuple
@@ -520,6 +525,8 @@ class Comparison:
     weights: tuple
     errors: str = "white"
     warning: str = ""
+    rho: float = math.nan
+    rho_model: str = ""
 
     @property
     def best(self) -> FitResult:
@@ -584,13 +591,12 @@ class Comparison:
         lines.append(f"ranked by AIC = -2 log L + 2 k; weight = exp(-dAIC/2) / sum; every model must beat "
                      f"{self.baseline} (no parameter)")
         b = self.fits[0]
-        err = ("white noise" if self.errors == "white" else
-               "AR(1) for every model (rho estimated with each; k counts it)")
-        lines.append(f"errors = {err}; {b.model}: rho = {_num(b.rho, 3)}, lag-1 autocorrelation "
-                     f"{_num(b.autocorrelation, 3)}, effective sample size {b.n_effective:.0f} of {b.n}"
-                     if self.errors == "ar1" else
-                     f"errors = {err}; {b.model}: lag-1 autocorrelation {_num(b.autocorrelation, 3)}, "
-                     f"effective sample size {b.n_effective:.0f} of {b.n}")
+        if self.errors == "ar1":
+            lines.append(f"errors = AR(1) with rho = {_num(self.rho, 3)} for every model (the maximum-likelihood "
+                         f"rho of {self.rho_model}); effective sample size {b.n_effective:.0f} of {b.n}")
+        else:
+            lines.append(f"errors = white noise; {b.model}: lag-1 autocorrelation {_num(b.autocorrelation, 3)}, "
+                         f"effective sample size {b.n_effective:.0f} of {b.n}")
         if self.warning:
             lines.append(f"warning = {self.warning}")
         notes = [f"{f.model}: {f.message}" for f in self.fits if not f.converged]
@@ -606,7 +612,8 @@ class Comparison:
         for r in rows:
             for key in ("rms_deg", "aic", "delta_aic", "weight", "bic", "rho", "autocorrelation", "n_effective"):
                 r[key] = _json_num(r[key])
-        return {"baseline": self.baseline, "errors": self.errors, "warning": self.warning, "ranking": rows,
+        return {"baseline": self.baseline, "errors": self.errors, "warning": self.warning,
+                "rho": _json_num(self.rho), "rho_model": self.rho_model, "ranking": rows,
                 "fits": [f.as_dict() for f in self.fits]}
 
     def to_json(self) -> str:
@@ -694,6 +701,7 @@ class _Problem:
         # the AR(1) error model (off: white noise, the least squares of before): consecutive
         # points correlated by rho, by rho ** (dt / median dt) where the spacing is uneven
         self.ar1 = False
+        self.rho_fixed = None  # a rho held fixed (compare: the first model's, for every model)
         self._last = None  # (x bytes, rho) of the last fun(x), for jac_w(x)
         dt = np.diff(t)
         ratio = dt / np.median(dt) if dt.size else dt
@@ -784,39 +792,45 @@ class _Problem:
         With the AR(1) error model, rho maximised out for each row: sum e^2 + L (sigma known)
         or sum e^2 exp(L / n) (sigma estimated), e the whitened residuals, L = sum ln(1 - rho_k^2),
         so that the profile statistic (:func:`_statistic`) is the likelihood ratio."""
-        r, _, _ = self.residuals(X, tol)
+        r, _, valid = self.residuals(X, tol)
         if self.w is not None:
             r = r * self.w
         if self.ar1:
-            return self.ar1_cost(r, self.rho_of(r))
+            return self.ar1_cost(r, self.rho_of(r, valid), valid)
         return np.sum(r * r, axis=1)
 
     def fun(self, x):
-        r, _, _ = self.residuals(x[None, :])
+        r, _, valid = self.residuals(x[None, :])
         r = r[0]
         z = r * self.w if self.w is not None else r
         if not self.ar1:
             return z
-        rho = self.rho_of(z[None, :])
-        e = self.whiten(z[None, :], rho)[0]
-        _, L = self.ar1_sums(z[None, :], rho)
-        self._last = (x.tobytes(), rho, float(L[0]))
+        rho = self.rho_of(z[None, :], valid)
+        e = self.whiten(z[None, :], rho, valid)[0]
+        _, L = self.ar1_sums(z[None, :], rho, valid)
+        self._last = (x.tobytes(), rho, float(L[0]), valid)
         if self.w is not None:  # sum f^2 = sum e^2 + L - L_min: the cost up to a constant
             return np.append(e, math.sqrt(max(float(L[0]) - self.L_min, 0.0)))
         return e * math.exp(float(L[0]) / (2 * self.n))
 
     # --- the AR(1) error model --------------------------------------------------------------
-    def _rho_k(self, rho):
-        """(m, n-1) the correlation of each point with the one before, for rho (m,)."""
+    def _rho_k(self, rho, valid=None):
+        """(m, n-1) the correlation of each point with the one before, for rho (m,); 0 where
+        either point has no model value (``valid`` False: its 90 deg residual is a penalty,
+        independent of its neighbours, not a noise to predict from them)."""
         rho = np.asarray(rho, dtype=float)[:, None]
         if self.dt_ratio is None:
-            return np.broadcast_to(rho, (rho.shape[0], self.n - 1))
-        return np.sign(rho) * np.abs(rho) ** self.dt_ratio[None, :]
+            rk = np.broadcast_to(rho, (rho.shape[0], self.n - 1))
+        else:
+            rk = np.sign(rho) * np.abs(rho) ** self.dt_ratio[None, :]
+        if valid is not None and not valid.all():
+            rk = np.where(valid[:, 1:] & valid[:, :-1], rk, 0.0)
+        return rk
 
-    def ar1_sums(self, z, rho):
+    def ar1_sums(self, z, rho, valid=None):
         """(sum e^2, L) of each row of z (m, n) at rho (m,): e the whitened residuals
         (e_1 = z_1, e_k = (z_k - rho_k z_{k-1}) / sqrt(1 - rho_k^2)), L = sum ln(1 - rho_k^2)."""
-        rk = self._rho_k(rho)
+        rk = self._rho_k(rho, valid)
         d = z[:, 1:] - rk * z[:, :-1]
         q = 1.0 - rk * rk
         return z[:, 0] ** 2 + np.sum(d * d / q, axis=1), np.sum(np.log(q), axis=1)
@@ -826,17 +840,22 @@ class _Problem:
             return S + L
         return np.log(np.maximum(S, VAR_FLOOR)) + L / self.n  # (-2 log L - const) / n
 
-    def ar1_cost(self, z, rho):
-        S, L = self.ar1_sums(z, rho)
+    def ar1_cost(self, z, rho, valid=None):
+        S, L = self.ar1_sums(z, rho, valid)
         if self.w is not None:
             return S + L
         return np.maximum(S, VAR_FLOOR) * np.exp(L / self.n)
 
-    def rho_of(self, z):
+    def rho_of(self, z, valid=None):
         """(m,) the maximum-likelihood rho in [-RHO_MAX, RHO_MAX] for each row of z (m, n) (sigma
-        given, or maximised out): the best of a grid, then a golden-section search around it."""
+        given, or maximised out): the best of a grid, then a golden-section search around it;
+        ``rho_fixed`` where it is set."""
         m = z.shape[0]
-        if self.dt_ratio is None:  # three sums per row, then every rho costs O(1)
+        if self.rho_fixed is not None:
+            return np.full(m, self.rho_fixed)
+        if valid is not None and valid.all():
+            valid = None
+        if self.dt_ratio is None and valid is None:  # three sums per row, then every rho costs O(1)
             z0, A = z[:, 0] ** 2, np.sum(z[:, 1:] ** 2, axis=1)
             B, C = np.sum(z[:, 1:] * z[:, :-1], axis=1), np.sum(z[:, :-1] ** 2, axis=1)
 
@@ -846,7 +865,7 @@ class _Problem:
                 return self._ar1_objective(S, (self.n - 1) * np.log(q))
         else:
             def obj(rho):
-                return self._ar1_objective(*self.ar1_sums(z, rho))
+                return self._ar1_objective(*self.ar1_sums(z, rho, valid))
         grid = np.linspace(-RHO_MAX, RHO_MAX, RHO_GRID)
         vals = np.stack([obj(np.full(m, g)) for g in grid], axis=1)
         j = np.argmin(vals, axis=1)
@@ -865,9 +884,9 @@ class _Problem:
         best = grid[j]  # the grid's end points (|rho| = RHO_MAX) are not inside the bracket's search
         return np.where(obj(best) < obj(rho), best, rho)
 
-    def whiten(self, z, rho):
+    def whiten(self, z, rho, valid=None):
         """(m, n) the whitened rows of z at rho (m,)."""
-        rk = self._rho_k(rho)
+        rk = self._rho_k(rho, valid)
         e = np.empty_like(z, dtype=float)
         e[:, 0] = z[:, 0]
         e[:, 1:] = (z[:, 1:] - rk * z[:, :-1]) / np.sqrt(1.0 - rk * rk)
@@ -881,9 +900,9 @@ class _Problem:
             return J
         if self._last is None or self._last[0] != x.tobytes():
             self.fun(x)
-        _, rho, L = self._last
+        _, rho, L, valid = self._last
         p = J.shape[1]
-        Jw = self.whiten(J.T, np.repeat(rho, p)).T
+        Jw = self.whiten(J.T, np.repeat(rho, p), np.repeat(valid, p, axis=0)).T
         if self.w is not None:  # the row of sqrt(L - L_min): constant in x at the rho of x
             return np.vstack([Jw, np.zeros((1, p))])
         return Jw * math.exp(L / (2 * self.n))
@@ -1073,7 +1092,7 @@ def _stderr(prob, x, cost):
 
 
 def fit(data, model, free=("h",), *, start=None, level=0.95, intervals=True, multistart=True, errors="auto",
-        **fixed):
+        rho=None, **fixed):
     """Fit the free parameters of one model to a measured series.
 
     The model is solved at the data's times (compiled Dormand-Prince, tolerance 1e-12)
@@ -1114,6 +1133,10 @@ def fit(data, model, free=("h",), *, start=None, level=0.95, intervals=True, mul
         autocorrelation of its residuals is significant (|r1| > 1.96 / sqrt(n)), then the AR(1)
         fit. The result reports the autocorrelation, the effective sample size and a
         one-line ``warning``.
+    rho : float, optional
+        Hold the AR(1) coefficient at this value, -0.999 <= rho <= 0.999, instead of
+        estimating it (implies ``errors="ar1"``; k does not count it). :func:`compare` holds
+        one rho for every model.
     **fixed
         Values of the parameters held fixed, as in :func:`rpam.solve`: ``phi``, ``h``,
         ``theta0``, ``chi`` [deg except h] (default: the data's metadata, else the section
@@ -1175,6 +1198,14 @@ def fit(data, model, free=("h",), *, start=None, level=0.95, intervals=True, mul
     if not 0.0 < level < 1.0:
         raise ParameterError("level", level, "0 < level < 1")
     errors = _errors(errors)
+    if rho is not None:
+        rho = V.real_scalar("rho", rho)
+        if not -RHO_MAX <= rho <= RHO_MAX:
+            raise ParameterError("rho", rho, f"-{RHO_MAX:g} <= rho <= {RHO_MAX:g} (the AR(1) coefficient)")
+        if errors == "white":
+            raise ParameterError("errors", errors, "'ar1' or 'auto' when rho is given (an AR(1) coefficient)")
+        errors = "ar1"
+    rho_fixed = rho
     data = _data_with_loading(data, loading)
     for name in free:
         if fixed.get(name) is not None:
@@ -1184,7 +1215,7 @@ def fit(data, model, free=("h",), *, start=None, level=0.95, intervals=True, mul
     for name in start:
         if name not in free:
             raise ParameterError("start", name, "start values of free parameters: " + (", ".join(free) or "none"))
-    n_est = len(free) + (0 if data.sigma is not None else 1) + (1 if errors == "ar1" else 0)
+    n_est = len(free) + (0 if data.sigma is not None else 1) + (1 if errors == "ar1" and rho is None else 0)
     if data.n <= n_est:
         raise ParameterError("data", data.source, f"more than {n_est} points to fit {n_est} parameter(s)",
                              f"it has {data.n}")
@@ -1223,6 +1254,7 @@ def fit(data, model, free=("h",), *, start=None, level=0.95, intervals=True, mul
         prob = _Problem(data, spec, fl, free, fixed_v,
                         [(_to_internal(nm, b[0]), _to_internal(nm, b[1])) for nm, b in bounds_pub.items()])
         prob.ar1 = ar1
+        prob.rho_fixed = rho_fixed
         notes = []
         q = float(chi2_dist.ppf(level, 1))
         known = data.sigma is not None
@@ -1276,14 +1308,14 @@ def fit(data, model, free=("h",), *, start=None, level=0.95, intervals=True, mul
         r, pred, valid = r[0], pred[0], valid[0]
         n = prob.n
         sse = float(np.sum(r * r))
-        k = len(free) + (0 if known else 1) + (1 if ar1 else 0)
+        k = len(free) + (0 if known else 1) + (1 if ar1 and rho_fixed is None else 0)
         z = r / data.sigma if known else r
         r1 = _lag1(z)
         rho = math.nan
         if ar1:
-            rho_a = prob.rho_of(z[None, :])
+            rho_a = prob.rho_of(z[None, :], valid[None, :])
             rho = float(rho_a[0])
-            S_e, L_e = (float(v[0]) for v in prob.ar1_sums(z[None, :], rho_a))
+            S_e, L_e = (float(v[0]) for v in prob.ar1_sums(z[None, :], rho_a, valid[None, :]))
         if known:
             chi2v = float(np.sum((r / data.sigma) ** 2))
             base = S_e + L_e if ar1 else chi2v
@@ -1618,7 +1650,7 @@ def compare(data, models=None, *, free=None, intervals=False, level=0.95, errors
             names.append(spec.name)
     if COMPARE_BASELINE not in names:
         names.insert(0, COMPARE_BASELINE)
-    def fit_all(err, starts=None):
+    def fit_all(err, starts=None, rho=None):
         fits = []
         for m in names:
             if free is None:
@@ -1629,25 +1661,42 @@ def compare(data, models=None, *, free=None, intervals=False, level=0.95, errors
                 fr = tuple(p for p in ((free,) if isinstance(free, str) else free) if p in FIT_PARAMETERS[m])
             kw = {p: v for p, v in fixed.items() if p in FIT_PARAMETERS[m] and p not in fr}
             st = None if starts is None or not fr else dict(starts[m])
-            fits.append(fit(data, m, fr, intervals=intervals, level=level, errors=err, start=st, **kw))
+            fits.append(fit(data, m, fr, intervals=intervals, level=level, errors=err, start=st, rho=rho, **kw))
         fits.sort(key=lambda f: f.aic)
         return fits
 
-    fits = fit_all("ar1" if errors == "ar1" else "white")
-    warning = _warning(fits[0])
-    if errors == "auto" and _correlated(fits[0]):
-        white = fits[0]
-        fits = fit_all("ar1", {f.model: f.estimates for f in fits})
-        warning = _warning(fits[0], white)
-        if warning:
-            warning = (f"{white.model} (first with white noise): " + warning.replace(
-                "; the intervals use the AR(1)", "; every model is fitted and ranked with the AR(1)", 1)
-                .replace("(rho = ", f"({fits[0].model}: rho = ", 1))
+    fits = fit_all("white")
+    white, warning = fits[0], _warning(fits[0])
+    rho_c, rho_model = math.nan, ""
+    if errors == "ar1" or (errors == "auto" and _correlated(white)):
+        # one error model for every model: the rho of the AR(1) fit of the model ranked first (with
+        # white noise; again with the first at that rho if it differs), held for all. A rho of
+        # each model's own would let a model's drifting misfit pass for noise (the coaxial model's
+        # lag, rho -> 1), and the AICs would then compare error models rather than models.
+        starts = {f.model: f.estimates for f in fits}
+        for _ in range(2):
+            src = fits[0]
+            kw = {p: v for p, v in fixed.items() if p in FIT_PARAMETERS[src.model] and p not in src.free}
+            joint = fit(data, src.model, src.free, intervals=False, level=level, errors="ar1",
+                        start=dict(starts[src.model]) if src.free else None, **kw)
+            if rho_model and abs(joint.rho - rho_c) <= 1e-3:
+                break
+            rho_c, rho_model = joint.rho, src.model
+            fits = fit_all("ar1", starts, rho=rho_c)
+            if fits[0].model == rho_model:
+                break
+        if errors == "auto":
+            warning = (f"{white.model} (first with white noise): residuals correlated (lag-1 autocorrelation "
+                       f"{white.autocorrelation:.2f}, effective sample size {white.n_effective:.0f} of {white.n}): "
+                       f"the white-noise ranking and intervals are unreliable; every model is fitted and ranked "
+                       f"with the AR(1) error model, rho = {rho_c:.3f} (of {rho_model}) held for all")
+        else:
+            warning = ""
     elif warning:
-        warning = f"{fits[0].model}: {warning}"
+        warning = f"{white.model}: {warning}"
     a0 = fits[0].aic
     delta = tuple(f.aic - a0 for f in fits)
     ew = np.exp(-0.5 * np.array(delta))
     weights = tuple(float(w) for w in ew / ew.sum())
     return Comparison(fits=tuple(fits), baseline=COMPARE_BASELINE, delta_aic=delta, weights=weights,
-                      errors=fits[0].errors, warning=warning)
+                      errors=fits[0].errors, warning=warning, rho=rho_c, rho_model=rho_model)
