@@ -65,11 +65,13 @@ def test_two_free_parameters_and_theta0(clean):
 
 def test_coverage_of_the_95_percent_profile_interval():
     # 100 seeded data sets, sigma = 1 deg given per point, true h = 2 (phi = 35 deg, 101
-    # points over 20 s). Measured: 92 of 100 intervals hold h = 2 (sigma estimated
-    # instead: 91 of 100).
+    # points over 20 s), the default errors="auto". Measured: 92 of 100 intervals hold h = 2
+    # (sigma estimated instead: 91 of 100); the lag-1 autocorrelation of the residuals is
+    # significant in 4 of the 100 (the 5 % test's false alarms), which are fitted with AR(1)
+    # errors; the other 96 are the white-noise fit itself.
     r = rpam.solve(REVISED, phi=35, h=2, n_points=101)
     th = np.asarray(r.theta_T)
-    inside = 0
+    inside = ar1 = 0
     for seed in range(100):
         y = th + np.random.default_rng(seed).normal(0.0, 1.0, th.size)
         f = fit(Measured.from_arrays(r.t, theta_T=y, sigma=1.0), REVISED, phi=35)
@@ -77,7 +79,123 @@ def test_coverage_of_the_95_percent_profile_interval():
         iv = f.intervals["h"]
         assert iv.closed and iv.low < f.estimates["h"] < iv.high
         inside += iv.low <= 2.0 <= iv.high
-    assert 88 <= inside <= 99
+        ar1 += f.errors == "ar1"
+        assert (f.warning != "") == (f.errors == "ar1")
+    assert 90 <= inside <= 98
+    assert ar1 <= 10
+
+
+def ar1_noise(n, rho, sd, seed):
+    """An AR(1) series e_k = rho e_(k-1) + u_k, u ~ N(0, sd), started stationary (sd / sqrt(1 - rho^2))."""
+    u = np.random.default_rng(seed).normal(0.0, sd, n)
+    e = np.empty(n)
+    e[0] = u[0] / math.sqrt(1.0 - rho * rho)
+    for k in range(1, n):
+        e[k] = rho * e[k - 1] + u[k]
+    return e
+
+
+def test_coverage_with_ar1_noise():
+    # issue 34, item 6: rpam's revised model (h = 2, phi = 35 deg, 2001 points over 20 s) with
+    # AR(1) noise of rho = 0.9 and innovations of 1 deg (sigma estimated). Measured: the default
+    # (auto -> AR(1) in every record) holds h = 2 in 92 of 100, median width 0.057; the
+    # white-noise interval on the same records in 37 of 100, median width 0.0128 (issue 34:
+    # 10 of 40, median width 0.012). benchmarks/fit.py --coverage runs more records.
+    r = rpam.solve(REVISED, phi=35, h=2)
+    th = np.asarray(r.theta_T)
+    inside = inside_white = 0
+    widths, widths_white, rhos = [], [], []
+    for seed in range(100):
+        m = Measured.from_arrays(r.t, theta_T=th + ar1_noise(th.size, 0.9, 1.0, seed))
+        f = fit(m, REVISED, phi=35)
+        assert f.errors == "ar1" and f.converged and "AR(1)" in f.warning, f.message
+        iv = f.intervals["h"]
+        inside += iv.low <= 2.0 <= iv.high
+        widths.append(iv.width)
+        rhos.append(f.rho)
+        w = fit(m, REVISED, phi=35, errors="white")
+        assert "too narrow" in w.warning
+        inside_white += w.intervals["h"].low <= 2.0 <= w.intervals["h"].high
+        widths_white.append(w.intervals["h"].width)
+    assert 90 <= inside <= 98
+    assert inside_white <= 50
+    assert np.median(widths) > 3.5 * np.median(widths_white)
+    assert np.median(rhos) == pytest.approx(0.9, abs=0.01)
+
+
+def test_ar1_result_reports_rho_and_the_effective_sample_size(tmp_path):
+    r = rpam.solve(REVISED, phi=35, h=2, n_points=501)
+    m = Measured.from_arrays(r.t, theta_T=np.asarray(r.theta_T) + ar1_noise(501, 0.8, 1.0, 3))
+    f = fit(m, REVISED, phi=35)
+    assert f.errors == "ar1" and f.rho == pytest.approx(0.8, abs=0.05)
+    assert f.autocorrelation == pytest.approx(f.rho, abs=0.02)
+    assert f.n_effective == pytest.approx(501 * (1 - f.rho) / (1 + f.rho))
+    assert f.k == 3  # h, sigma, rho
+    # rho is the maximum-likelihood one: held a little off it, the likelihood is lower
+    for d in (-0.02, 0.02):
+        assert fit(m, REVISED, phi=35, rho=f.rho + d).log_likelihood < f.log_likelihood
+    held = fit(m, REVISED, phi=35, rho=f.rho)
+    assert held.k == 2 and held.log_likelihood == pytest.approx(f.log_likelihood, abs=1e-6)
+    assert held.estimates["h"] == pytest.approx(f.estimates["h"], rel=1e-6)
+    # the profile's ends: the likelihood ratio with rho and sigma maximised out is 3.84 there
+    x, s = f.profiles["h"]
+    for end in (f.intervals["h"].low, f.intervals["h"].high):
+        assert s[int(np.argmin(np.abs(x - end)))] == pytest.approx(3.8415, abs=1e-3)
+    lines = f.summary().splitlines()
+    assert re.fullmatch(r"h = \d\.\d+", lines[0]) and lines[1].startswith("interval = [")
+    res = next(ln for ln in lines if ln.startswith("residuals = "))
+    assert f"effective sample size {f.n_effective:.0f} of 501" in res and f"rho = {f.rho:.3f}" in res
+    warn = [ln for ln in lines if ln.startswith("warning = ")]
+    assert len(warn) == 1 and "AR(1)" in warn[0] and "lag-1 autocorrelation 0.8" in warn[0]
+    d = json.loads(f.to_json())
+    assert d["errors"] == "ar1" and d["rho"] == f.rho and d["n_effective"] == f.n_effective
+    assert "# errors: ar1" in f.to_csv()
+    # with sigma given per point the same model: rho found, the interval wider than white noise's
+    mk = Measured.from_arrays(r.t, theta_T=m.values, sigma=1.0 / math.sqrt(1 - 0.64))
+    fk, wk = fit(mk, REVISED, phi=35), fit(mk, REVISED, phi=35, errors="white")
+    assert fk.errors == "ar1" and fk.rho == pytest.approx(f.rho, abs=0.02)
+    assert fk.intervals["h"].width > 2 * wk.intervals["h"].width and "too narrow" in wk.warning
+    assert "delta(-2 log L)" in fk.statistic
+
+
+def test_auto_keeps_the_white_noise_fit_bit_for_bit_when_the_residuals_are_not_correlated():
+    m = noisy(REVISED, 1.0, 7, n=201, phi=35, h=2)
+    a, w = fit(m, REVISED, phi=35), fit(m, REVISED, phi=35, errors="white")
+    assert a.errors == w.errors == "white" and abs(a.autocorrelation) < 1.96 / math.sqrt(201)
+    assert a.warning == "" and math.isnan(a.rho) and a.n_effective <= 201
+    assert a.to_json() == w.to_json() and np.array_equal(a.residuals, w.residuals)
+    # forced AR(1) on white noise: rho near 0 and nearly the same interval
+    f = fit(m, REVISED, phi=35, errors="ar1")
+    assert abs(f.rho) < 0.15 and f.intervals["h"].width == pytest.approx(w.intervals["h"].width, rel=0.2)
+    # a noise-free record: the residuals are the integrator's round-off, correlated or not
+    truth = rpam.solve(REVISED, phi=35, h=1.7, t_end=10.0, n_points=41)
+    f = fit(read_measured(truth.to_csv()), REVISED, free=("h", "phi"), intervals=False)
+    assert f.errors == "white" and f.rms < 1e-9 and f.warning == ""
+
+
+def test_ar1_at_uneven_spacing_and_bad_arguments():
+    # an Ornstein-Uhlenbeck noise sampled unevenly: rho per median spacing, rho ** (dt / median dt)
+    r = rpam.solve(REVISED, phi=35, h=2, n_points=2001)
+    g = np.random.default_rng(4)
+    idx = np.unique(np.r_[0, np.sort(g.choice(np.arange(1, 2001), 700, replace=False))])
+    dt = np.diff(r.t[idx])
+    e = np.empty(idx.size)
+    e[0] = g.normal()
+    for k in range(1, idx.size):
+        c = 0.99 ** (dt[k - 1] / 0.01)
+        e[k] = c * e[k - 1] + math.sqrt(1 - c * c) * g.normal()
+    m = Measured.from_arrays(r.t[idx], theta_T=np.asarray(r.theta_T)[idx] + e)
+    f = fit(m, REVISED, phi=35, errors="ar1")
+    assert f.rho == pytest.approx(0.99 ** (np.median(dt) / 0.01), abs=0.03)
+    assert f.intervals["h"].low <= 2.0 <= f.intervals["h"].high
+    clean = noisy(REVISED, 1.0, 1, phi=35, h=2)
+    for call, name in ((lambda: fit(clean, REVISED, errors="red"), "errors"),
+                       (lambda: fit(clean, REVISED, rho=1.5), "rho"),
+                       (lambda: fit(clean, REVISED, rho=0.5, errors="white"), "errors"),
+                       (lambda: compare(clean, errors="AR1"), "errors")):
+        with pytest.raises(ParameterError) as exc:
+            call()
+        assert exc.value.name == name and "\n" not in str(exc.value)
 
 
 def test_interval_width_shrinks_like_one_over_sqrt_n():
@@ -207,6 +325,27 @@ def test_comparison_table_and_the_coaxial_baseline():
     assert c2.to_csv().splitlines()[1].startswith("rank,model")
 
 
+def test_compare_ranks_every_model_with_one_ar1_error_model():
+    r = rpam.solve(REVISED, phi=35, h=2, n_points=501)
+    m = Measured.from_arrays(r.t, theta_T=np.asarray(r.theta_T) + ar1_noise(501, 0.9, 1.0, 2))
+    c = compare(m, phi=35)
+    assert c.errors == "ar1" and c.rho_model == REVISED and c.best.model == REVISED
+    assert all(f.errors == "ar1" and f.rho == c.rho for f in c.fits)  # one rho for all
+    assert c.rho == pytest.approx(fit(m, REVISED, phi=35, errors="ar1").rho, abs=1e-6)
+    assert "every model is fitted and ranked with the AR(1)" in c.warning
+    text = c.summary()
+    assert f"errors = AR(1) with rho = {c.rho:.3f} for every model" in text and "warning = " in text
+    d = json.loads(c.to_json())
+    assert d["errors"] == "ar1" and d["ranking"][0]["rho"] == c.rho
+    assert c.to_csv().splitlines()[1].endswith(",errors,rho,autocorrelation,n_effective")
+    # forced white: the white ranking, its warning naming the fix
+    w = compare(m, phi=35, errors="white")
+    assert w.errors == "white" and "too narrow" in w.warning and math.isnan(w.rho)
+    # white records: the white-noise ranking, no warning
+    c0 = compare(noisy(REVISED, 2.0, 1, phi=35, h=2), phi=35)
+    assert c0.errors == "white" and c0.warning == "" and "errors = white noise" in c0.summary()
+
+
 # --- the result object --------------------------------------------------------------------
 def test_fit_result_carries_what_a_view_shows(tmp_path):
     m = noisy(REVISED, 1.0, 7, phi=35, h=2)
@@ -264,9 +403,11 @@ def test_fit_refuses_bad_arguments_with_one_line(clean):
 
 
 # --- reading measured data ---------------------------------------------------------------------
-def noisy_csv(r, seed, sigma=1.0):
-    """``r.to_csv()`` (metadata and all) with N(0, sigma) deg noise added to theta_T_deg."""
-    y = np.asarray(r.theta_T) + np.random.default_rng(seed).normal(0, sigma, r.t.size)
+def noisy_csv(r, seed, sigma=1.0, noise=None):
+    """``r.to_csv()`` (metadata and all) with N(0, sigma) deg noise (or ``noise``) added to theta_T_deg."""
+    if noise is None:
+        noise = np.random.default_rng(seed).normal(0, sigma, r.t.size)
+    y = np.asarray(r.theta_T) + noise
     head, body = r.to_csv().split("\nt_s,", 1)
     rows = body.splitlines()
     j = ("t_s," + rows[0]).split(",").index("theta_T_deg")
@@ -409,6 +550,33 @@ def test_cli_two_free_json_output_and_png(run_csv, tmp_path, capsys):
     capsys.readouterr()
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert sorted(os.listdir(tmp_path)) == ["fit.csv", "fit.png"]
+
+
+def test_cli_errors_flag_prints_rho_the_effective_sample_size_and_the_warning(tmp_path, capsys):
+    r = rpam.solve(REVISED, phi=35, h=2, n_points=501)
+    p = tmp_path / "ar1.csv"
+    p.write_text(noisy_csv(r, None, noise=ar1_noise(501, 0.9, 1.0, 5)))
+    assert main(["fit", str(p), "--model", REVISED]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("h = ") and lines[1].startswith("interval = [")
+    res = next(ln for ln in lines if ln.startswith("residuals = "))
+    assert re.search(r"lag-1 autocorrelation 0\.[89]\d+, effective sample size \d+ of 501; errors = AR\(1\), "
+                     r"rho = 0\.[89]\d\d", res), res
+    assert any(ln.startswith("warning = residuals correlated") for ln in lines)
+    assert main(["fit", str(p), "--model", REVISED, "--errors", "white"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert any(ln.startswith("warning = ") and "--errors ar1" in ln for ln in lines)
+    assert any(ln.endswith("errors = white noise") for ln in lines)
+    assert main(["fit", str(p), "--compare"]) == 0
+    text = capsys.readouterr().out
+    assert text.splitlines()[1].split()[:2] == ["1", REVISED] and "errors = AR(1) with rho = " in text
+    assert main(["fit", str(p), "--compare", "--errors", "white", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["errors"] == "white"
+    try:
+        code = main(["fit", str(p), "--model", REVISED, "--errors", "red"])
+    except SystemExit as exc:
+        code = exc.code
+    assert code == 2 and "invalid choice" in capsys.readouterr().err
 
 
 def test_cli_compare_prints_the_ranking(run_csv, tmp_path, capsys):
