@@ -29,7 +29,7 @@ from ..patches import panes
 from ..patches.workarounds import one_message
 from ..state import CURSOR_STEPS
 from .gif import GifMaker
-from .plots import COLOURS, MODEL_ORDER
+from .plots import COLOURS, DASHES, MODEL_ORDER
 
 #: Models with a stress cross (the free-rotating band is drawn as its wedge).
 CROSS_MODELS = tuple(m for m in MODEL_ORDER if m != "free-rotating")
@@ -121,15 +121,15 @@ class ElementFigures:
         self.src_wedge = _src({"start": [], "end": [], "x": [], "y": []}, "element-wedge")
         e.add_glyph(self.src_wedge, Wedge(x="x", y="y", radius=1.35, start_angle="start", end_angle="end",
                                           start_angle_units="deg", end_angle_units="deg",
-                                          fill_color=COLOURS["free-rotating"][0], fill_alpha=0.18,
+                                          fill_color=COLOURS["free-rotating"], fill_alpha=0.18,
                                           line_alpha=0))
         self.src_slip = _src({"x0": [], "y0": [], "x1": [], "y1": []}, "element-slip")
         e.add_glyph(self.src_slip, Segment(x0="x0", y0="y0", x1="x1", y1="y1", line_color="#444444",
                                            line_dash="dashed", line_width=1.5))
-        self.src_cross = _src({"x0": [], "y0": [], "x1": [], "y1": [], "color": [], "width": []},
+        self.src_cross = _src({"x0": [], "y0": [], "x1": [], "y1": [], "color": [], "width": [], "dash": []},
                               "element-crosses")
         e.add_glyph(self.src_cross, Segment(x0="x0", y0="y0", x1="x1", y1="y1", line_color="color",
-                                            line_width="width"))
+                                            line_width="width", line_dash="dash"))
         self.src_arc = _src({"start": [], "end": [], "x": [], "y": []}, "element-i-arc")
         e.add_glyph(self.src_arc, Arc(x="x", y="y", radius=0.95, start_angle="start", end_angle="end",
                                       start_angle_units="deg", end_angle_units="deg",
@@ -217,16 +217,19 @@ def frame_columns(fr, pick):
         put("wedge", start=np.zeros((n, 0)), end=np.zeros((n, 0)))
         static["wedge"] = {"x": [], "y": []}
     # crosses: the strain-rate axes (black), then each model's stress axes
+    # (each model's axes in its colour and its dash pattern, plots.DASHES)
     angles, colours, widths = [fr.theta_D, fr.theta_D + 90.0], ["#000000"] * 2, [3.0, 3.0]
+    dashes = [[], []]
     for m in CROSS_MODELS:
         if m in fr.theta_T:
             th = fr.theta_T[m]
             angles += [th, th + 90.0]
-            colours += [COLOURS[m][0]] * 2
+            colours += [COLOURS[m]] * 2
             widths += [2.0, 2.0]
+            dashes += [DASHES[m]] * 2
     x0, y0, x1, y1 = rpam.axis_segments(np.stack(angles, 1), 2.6)
     put("cross", x0=x0, y0=y0, x1=x1, y1=y1)
-    static["cross"] = {"color": colours, "width": widths}
+    static["cross"] = {"color": colours, "width": widths, "dash": dashes}
     if pick in fr.theta_T:
         S1, S2 = fr.slip[pick]
         x0, y0, x1, y1 = rpam.axis_segments(np.stack([S1, S2], 1), 3.4)
@@ -246,7 +249,7 @@ def frame_columns(fr, pick):
             c = fr.stress[m]
             px.append(c.pole_normal)
             py.append(c.pole_shear)
-            pc.append(COLOURS[m][0])
+            pc.append(COLOURS[m])
             pm.append("circle")
     chords = [np.zeros((n, 0))] * 4
     rate = fr.rate
@@ -258,7 +261,7 @@ def frame_columns(fr, pick):
         (n1, t1), (n2, t2) = rpam.coulomb_points(fr.phi)
         px += [c.x_normal]
         py += [c.x_shear]
-        pc += [COLOURS[pick][0]]
+        pc += [COLOURS[pick]]
         pm += ["square"]
         ends_n = np.stack([c.x_normal, np.full(n, n1), np.full(n, n2)], 1)
         ends_t = np.stack([c.x_shear, np.full(n, t1), np.full(n, t2)], 1)
@@ -271,7 +274,7 @@ def frame_columns(fr, pick):
         f2 = rpam.face_point(*fr.D, S2)
         rpx += [f1[0], f2[0]]
         rpy += [f1[1], f2[1]]
-        rc += [COLOURS[pick][0]] * 2
+        rc += [COLOURS[pick]] * 2
         rm += ["triangle", "inverted_triangle"]
         r_ends_n = np.stack([rate.x_normal, f1[0], f2[0]], 1)
         r_ends_t = np.stack([rate.x_shear, f1[1], f2[1]], 1)
@@ -285,6 +288,17 @@ def frame_columns(fr, pick):
     static["r_points"] = {"color": rc, "marker": rm}
     put("r_chords", x0=r_chords[0], y0=r_chords[1], x1=r_chords[2], y1=r_chords[3])
     return cols, static
+
+
+def _key_icon(colour, dash, width=2):
+    """The key's icon of a model: a short line in its colour and dash pattern as the element
+    draws its axes (``dash`` None: a square, the free-rotating wedge), hidden from screen
+    readers (the title beside it names the model)."""
+    if dash is None:
+        return f'<span style="color:{colour}" aria-hidden="true">■</span>'
+    pattern = f' stroke-dasharray="{" ".join(map(str, dash))}"' if dash else ""
+    return (f'<svg width="30" height="10" aria-hidden="true" style="vertical-align:middle">'
+            f'<line x1="0" y1="5" x2="30" y2="5" stroke="{colour}" stroke-width="{width}"{pattern}/></svg>')
 
 
 def frame_texts(fr, pick):
@@ -393,10 +407,10 @@ class ElementView(param.Parameterized):
                                  targets=[[keys[key], spec[key]] for key in keys])
         f.frames.data = {"v": flat}
         f.caption.text = f.texts.data["info"][k]
-        # the colour on the square only: the text stays black (contrast >= 4.5:1 whatever the colour)
-        key = " ".join(f'<span><span style="color:{COLOURS[m][0]}" aria-hidden="true">■</span> '
+        # the colour and dash on the icon only: the text stays black (contrast >= 4.5:1 whatever the colour)
+        key = " ".join(f'<span>{_key_icon(COLOURS[m], DASHES[m] if m != "free-rotating" else None)} '
                        f'{rpam.MODELS[m].title}</span>' for m in MODEL_ORDER if m in view.models)
-        self.key.object = f"<p>■ strain-rate axes θ_D (black) {key}</p>"
+        self.key.object = f"<p>{_key_icon('#000000', [], 3)} strain-rate axes θ_D (black) {key}</p>"
         missing = [rpam.MODELS[m].title for m in view.models if m not in fr.theta_T and m != "free-rotating"]
         self.note.object = ("" if not missing else
                             f"<p>Not drawn: {', '.join(missing)}.</p>")

@@ -15,7 +15,7 @@ from bokeh.plotting import figure
 import rpam
 
 from ..patches import panes
-from .plots import COLOURS
+from .plots import COLOURS, MARKERS
 
 RATE_MODELS = ("double-shearing", "revised-double-shearing")
 
@@ -51,22 +51,23 @@ class LockFigure:
         b = np.asarray(m.b)
         self.fig.line(ac, b, color="white", line_width=2, legend_label="a = ±a_c(b), lock boundary")
         self.fig.line(-ac, b, color="white", line_width=2)
-        self.src_points = ColumnDataSource({"a": [], "b": [], "color": [], "label": []},
+        self.src_points = ColumnDataSource({"a": [], "b": [], "color": [], "marker": [], "label": []},
                                            name="lockmap-points")
-        pts = self.fig.scatter("a", "b", source=self.src_points, size=14, color="color",
+        pts = self.fig.scatter("a", "b", source=self.src_points, size=14, color="color", marker="marker",
                                line_color="white", line_width=2, legend_field="label")
         self.fig.add_tools(HoverTool(renderers=[pts], tooltips=[("", "@label")]))
         self.fig.legend.location = "top_left"
 
     def update(self, points):
         """``points``: the rpam.LockPoint of each rate model shown (or a message string)."""
-        data = {"a": [], "b": [], "color": [], "label": []}
+        data = {"a": [], "b": [], "color": [], "marker": [], "label": []}
         for model, p in points.items():
             if isinstance(p, str):
                 continue
             data["a"].append(p.a)
             data["b"].append(p.b)
-            data["color"].append(COLOURS[model][0])
+            data["color"].append(COLOURS[model])
+            data["marker"].append(MARKERS[model])  # the model by its shape too, not by colour alone
             data["label"].append(f"{rpam.MODELS[model].title}: {p.state}")
         self.src_points.data = data
 

@@ -14,7 +14,6 @@ from bokeh.core.properties import value
 from bokeh.models import (AllIndices, AllLabels, BasicTicker, BasicTickFormatter, ColumnDataSource, CustomJS,
                           Grid, HoverTool, Legend, LegendItem, Line, LinearAxis, LinearScale, MultiLine,
                           Patches, Scatter, Span, Title, UnionRenderers, VStrip)
-from bokeh.palettes import Blues256, Greens256, Oranges256, Purples256, linear_palette
 from bokeh.plotting import figure
 
 import rpam
@@ -23,15 +22,35 @@ from ..patches import copies
 from ..steps import Steps
 from .thinning import thin, thin_band
 
-#: Drawing order of the models and their colours (base colour, palette of a family).
+#: Drawing order of the models.
 MODEL_ORDER = ("double-shearing", "revised-double-shearing", "cosserat", "coaxial", "free-rotating")
+#: Each model's colour: five of Okabe & Ito's colour-universal palette (2008), the five of its
+#: eight with a contrast of at least 3:1 on the plots' white (WCAG 1.4.11; its orange, sky blue
+#: and yellow have 1.3-2.3:1). tests/app/test_palette.py checks every pair apart under simulated
+#: deuteranopia, protanopia and tritanopia (the previous palette's double-shearing blue and
+#: free-rotating purple were 2.9 CIEDE2000 apart under protanopia).
 COLOURS = {
-    "double-shearing": ("#1f5fa8", Blues256),
-    "revised-double-shearing": ("#d95f02", Oranges256),
-    "cosserat": ("#1b8a3a", Greens256),
-    "coaxial": ("#222222", None),
-    "free-rotating": ("#7b5ea7", Purples256),
+    "double-shearing": "#0072b2",  # blue
+    "revised-double-shearing": "#d55e00",  # vermillion
+    "cosserat": "#009e73",  # bluish green
+    "coaxial": "#000000",  # black
+    "free-rotating": "#cc79a7",  # reddish purple (the band's fill and outline)
 }
+#: Each model's dash pattern (Bokeh line_dash, on/off px at line width 2), in its lines and its
+#: legend icons, so that colour is not the only cue: no two alike, nor one a shift of another
+#: (Bokeh's "dotdash" and "dashdot" are; tests/app/test_palette.py).
+DASHES = {
+    "double-shearing": [],  # solid
+    "revised-double-shearing": [10, 4],  # long dashes
+    "cosserat": [10, 3, 2, 3],  # dash-dot
+    "coaxial": [2, 3],  # dotted
+    "free-rotating": [6, 2, 2, 2, 2, 2],  # dash-dot-dot (the band's outline)
+}
+#: Each model's marker where a model is one point (the lock map).
+MARKERS = {"double-shearing": "circle", "revised-double-shearing": "square", "cosserat": "diamond",
+           "coaxial": "triangle", "free-rotating": "inverted_triangle"}
+#: A family's darkest curve: the model's colour at this share of its luminance (see shades).
+DIMMEST = 0.3
 SYMBOLS = {"theta0": "θ_T⁰ [°]", "phi": "φ [°]", "h": "h [-]"}
 _UNITS = {"theta0": ("θ_T⁰", "°"), "phi": ("φ", "°"), "h": ("h", "")}
 
@@ -48,13 +67,29 @@ PHONE = {"height": 390, "title": "15px", "label": "14px", "ticks": "14px", "lege
 NO_NOTE = "\u00a0"  # the text of the plots' note line when there is no note
 
 
+def _linear(colour):
+    """'#rrggbb' as linear-light RGB in [0, 1] (the sRGB transfer function undone)."""
+    c = np.array([int(colour[k:k + 2], 16) for k in (1, 3, 5)]) / 255.0
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+
+
+def _srgb(linear):
+    c = np.clip(linear, 0.0, 1.0)
+    c = np.where(c <= 0.0031308, 12.92 * c, 1.055 * c ** (1 / 2.4) - 0.055)
+    return "#" + "".join(f"{round(float(v) * 255):02x}" for v in c)
+
+
 def shades(model, n):
-    """n colours for the curves of one model: its base colour, or dark-to-light shades."""
-    base, pal = COLOURS[model]
-    if n <= 1 or pal is None:
+    """n colours for the curves of one model, dark to light: its colour dimmed in linear light
+    (its chromaticity kept) from DIMMEST of its luminance to the colour itself, evenly in
+    lightness (the cube root of luminance, as CIE L*). Darker only: each shade has at least
+    the colour's own contrast on white (>= 3:1); one curve is the colour itself."""
+    base = COLOURS[model]
+    if n <= 1:
         return [base] * n
-    # palettes run dark (index 0) to light (255); keep the readable dark three quarters
-    return list(linear_palette(pal[:190], n))
+    lo = DIMMEST ** (1 / 3)
+    lin = _linear(base)
+    return [_srgb(lin * (lo + (1 - lo) * k / (n - 1)) ** 3) for k in range(n)]
 
 
 def _empty_lines():
@@ -373,12 +408,12 @@ class Figures(Steps):
             self.src_theta[m] = self._cds(_empty_lines(), name=f"theta-{m}")
             self.src_i[m] = self._cds(_empty_lines(), name=f"i-{m}")
             if m == "free-rotating":
+                # the band's edge opaque: its colour's 3:1 on white (at alpha 0.5 it had 1.7:1)
                 make = lambda: Patches(xs="xs", ys="ys", fill_color="color", fill_alpha=0.18,  # noqa: E731
-                                       line_color="color", line_alpha=0.5)
+                                       line_color="color", line_width=1.5, line_dash=DASHES[m])
             else:
-                dash = "dotted" if m == "coaxial" else "solid"
                 make = lambda: MultiLine(xs="xs", ys="ys", line_color="color", line_width=2,  # noqa: E731
-                                         line_dash=dash)
+                                         line_dash=DASHES[m])
             self.r_theta[m] = _glyph(self.theta, self.src_theta[m], make(), name=f"curve-theta-{m}")
             self.r_i[m] = _glyph(self.dev, self.src_i[m], make(), name=f"curve-i-{m}")
         yield
@@ -387,19 +422,20 @@ class Figures(Steps):
             fig.toolbar.logo = None  # no link off this server (the explorer runs offline)
         for fig, rends in ((self.theta, self.r_theta), (self.dev, self.r_i)):
             fig.add_tools(HoverTool(renderers=list(rends.values()), tooltips=[("", "@label")]))
+        # icons 30 px long (Bokeh's 20 px showed one cycle of the longer dash patterns)
         self.theta_legend = Legend(items=[], click_policy="hide", ncols=2, margin=4, padding=4,
-                                   label_text_font_size="11px", border_line_alpha=0)
+                                   label_text_font_size="11px", border_line_alpha=0, glyph_width=30)
         self.i_legend = Legend(items=[LegendItem(label="±φ/2 (free-rotating bounds)", renderers=[rb])],
                                click_policy="hide", ncols=2, margin=4, padding=4,
-                               label_text_font_size="11px", border_line_alpha=0)
+                               label_text_font_size="11px", border_line_alpha=0, glyph_width=30)
         self.theta.add_layout(self.theta_legend, "below")
         self.dev.add_layout(self.i_legend, "below")
         self._rb = rb
         # legend stand-ins (see legend_stand_in): one per plotted renderer, made once
         st = {fig: stand_in_source(selection_policy=self._policy) for fig in (self.theta, self.dev)}
-        self.legend_theta = {m: legend_stand_in(self.theta, self.r_theta[m], st[self.theta], COLOURS[m][0])
+        self.legend_theta = {m: legend_stand_in(self.theta, self.r_theta[m], st[self.theta], COLOURS[m])
                              for m in MODEL_ORDER}
-        self.legend_i = {m: legend_stand_in(self.dev, self.r_i[m], st[self.dev], COLOURS[m][0])
+        self.legend_i = {m: legend_stand_in(self.dev, self.r_i[m], st[self.dev], COLOURS[m])
                          for m in MODEL_ORDER}
         self.legend_none_theta = legend_stand_in(self.theta, self.r_none_theta, st[self.theta])
         self.legend_none_i = legend_stand_in(self.dev, self.r_none_i, st[self.dev])

@@ -9,7 +9,7 @@ from bokeh.models import ColumnDataSource, HoverTool, Legend, LegendItem, MultiL
 from bokeh.plotting import figure
 
 
-from .plots import MODEL_ORDER, NORMAL, curve_label, shades
+from .plots import DASHES, MODEL_ORDER, NORMAL, curve_label, shades
 
 
 class VolumeFigure:
@@ -22,8 +22,9 @@ class VolumeFigure:
                           name="fig-eps-v", css_classes=["rpam-plot-eps-v"])
         self.fig.toolbar.logo = None
         self.fig.x_range.syncable = self.fig.y_range.syncable = False
-        self.src = ColumnDataSource({"xs": [], "ys": [], "color": [], "label": []}, name="eps-v")
-        r = self.fig.add_glyph(self.src, MultiLine(xs="xs", ys="ys", line_color="color", line_width=2))
+        self.src = ColumnDataSource({"xs": [], "ys": [], "color": [], "dash": [], "label": []}, name="eps-v")
+        r = self.fig.add_glyph(self.src, MultiLine(xs="xs", ys="ys", line_color="color", line_width=2,
+                                                   line_dash="dash"))  # each model's (plots.DASHES)
         self.fig.add_tools(HoverTool(renderers=[r], tooltips=[("", "@label")]))
         self.legend = Legend(items=[LegendItem(label={"field": "label"}, renderers=[r])],
                              label_text_font_size=NORMAL["legend"], border_line_alpha=0)
@@ -31,7 +32,7 @@ class VolumeFigure:
 
     def update(self, view):
         """The eps_v curves of ``view`` (an rpam.Exploration); empty without chi."""
-        data = {"xs": [], "ys": [], "color": [], "label": []}
+        data = {"xs": [], "ys": [], "color": [], "dash": [], "label": []}
         for m in MODEL_ORDER:
             batch = view.curves.get(m)
             if batch is None or batch[0].eps_v is None:
@@ -40,6 +41,7 @@ class VolumeFigure:
                 data["xs"].append(np.asarray(r.t))
                 data["ys"].append(np.ma.filled(np.ma.asarray(r.eps_v, dtype=float), np.nan))
                 data["color"].append(c)
+                data["dash"].append(DASHES[m])
                 data["label"].append(f"{curve_label(view, m, r)}, χ = {r.params['chi']:g}°")
         self.src.data = data
 
