@@ -175,3 +175,45 @@ def test_keyboard_only_phi_play_csv_and_the_element_tab(page, server):
     page.keyboard.press("Enter")
     page.wait_for_function("""() => { const m = Bokeh.documents[0].get_model_by_name('element-frames');
                                       return m && m.data.v.length > 0; }""", timeout=30000)
+
+
+def _open_tab(page, title):
+    page.get_by_role("tab", name=title, exact=True).first.click()
+    page.wait_for_function("""() => !document.querySelector('.pn-loading') ||
+                                    !document.querySelector('.pn-loading').checkVisibility()""", timeout=30000)
+    page.wait_for_timeout(1000)
+
+
+@pytest.mark.parametrize("size", [(390, 844), (844, 390), (820, 1180)], ids=lambda s: f"{s[0]}x{s[1]}")
+def test_the_data_and_element_tabs_fit_the_width_and_the_square_the_screen(browser, server, size, artifacts):
+    """The Data tab's columns one under another and the Element tab's square scaled to the
+    screen: no sideways scrolling, the whole square on screen after one scroll."""
+    width, height = size
+    ctx, page, watch = touch_page(browser, server, width, height)
+    try:
+        _open_tab(page, "Data")
+        page.locator(".rpam-fit").first.wait_for(timeout=30000)
+        sw = page.evaluate(SIZES)[0]
+        print(f"{width}x{height} Data: scrollWidth {sw}")
+        assert sw <= width, f"the Data tab scrolls sideways: {sw} px wide in {width}"
+        for cls in (".rpam-fit", ".rpam-data-upload", ".rpam-compare"):
+            box = page.locator(cls).first.bounding_box()
+            assert box["x"] >= 0 and box["x"] + box["width"] <= width + 0.5, (cls, box)
+        _open_tab(page, "Element")
+        square = page.locator(".rpam-element").first
+        square.wait_for(timeout=30000)
+        page.wait_for_timeout(500)
+        sw = page.evaluate(SIZES)[0]
+        print(f"{width}x{height} Element: scrollWidth {sw}")
+        assert sw <= width, f"the Element tab scrolls sideways: {sw} px wide in {width}"
+        square.evaluate("(el) => el.scrollIntoView({block: 'start'})")
+        page.wait_for_timeout(300)
+        box = square.bounding_box()
+        print(f"{width}x{height} Element square: {box}")
+        assert box["x"] >= 0 and box["x"] + box["width"] <= width + 0.5, box
+        assert box["y"] >= -0.5 and box["y"] + box["height"] <= height + 0.5, box
+        assert abs(box["width"] - box["height"]) <= 2 and box["width"] >= 300  # square, not shrunk away
+        page.screenshot(path=str(artifacts / f"element-{width}x{height}.png"))
+        assert not watch.errors and not watch.failed
+    finally:
+        ctx.close()

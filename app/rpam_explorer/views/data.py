@@ -30,6 +30,7 @@ from ..patches import panes
 from ..patches.workarounds import one_message
 from ..state import FLOW_LABELS, FLOW_SETTINGS, flow_settings
 from .flow_controls import safe_name
+from .curves import COMPACT
 from .plots import MODEL_ORDER
 from .uploads import UPLOAD_MAX_BYTES, csv_dropper
 
@@ -351,14 +352,58 @@ class DataView:
         self.measured = self.result = self.comparison = None
 
     def panel(self):
-        w = self.widgets
-        left = pn.Column(panes.Markdown(INTRO, margin=(0, 10), width=340), self.note, self.dropper,
-                         self.dataset, self.dataset_button, self.message, self.info, width=360)
-        fit = pn.Column(panes.Markdown("### Fit", margin=(0, 10)), w["model"], w["free"], self.fit_button,
-                        self.fit_text, self.use, self.applied, self.download, width=460)
-        ranking = pn.Column(panes.Markdown("### Compare models", margin=(0, 10)), w["compare_models"],
-                            self.compare_button, self.ranking, sizing_mode="stretch_width")
-        return pn.Row(left, fit, ranking, sizing_mode="stretch_width")
+        if getattr(self, "_layout", None) is None:
+            w = self.widgets
+            self._intro = panes.Markdown(INTRO, margin=(0, 10), width=340)
+            self._columns = (
+                pn.Column(self._intro, self.note, self.dropper, self.dataset, self.dataset_button,
+                          self.message, self.info, width=360),
+                pn.Column(panes.Markdown("### Fit", margin=(0, 10)), w["model"], w["free"], self.fit_button,
+                          self.fit_text, self.use, self.applied, self.download, width=460),
+                pn.Column(panes.Markdown("### Compare models", margin=(0, 10)), w["compare_models"],
+                          self.compare_button, self.ranking, sizing_mode="stretch_width"))
+            self._row = pn.Row(sizing_mode="stretch_width")
+            self._layout = pn.Column(self._row, sizing_mode="stretch_width")
+            self._compact = None
+            self.arrange(self.state.layout)
+            self.state.param.watch(lambda e: self.arrange(e.new), ["layout"])
+        return self._layout
+
+    #: The fixed widths [px] of the full layout: the three columns, the intro, the note, the controls.
+    WIDTHS = {"columns": (360, 460, None), "intro": 340, "note": 340, "controls": 320}
+    #: The widest a text or control grows in one column (a tablet's 820 px is too wide to read).
+    COMPACT_MAX = 620
+
+    def _controls(self):
+        return [self.dropper, self.dataset, self.dataset_button, self.widgets["model"], self.fit_button,
+                self.use, self.compare_button, self.download]
+
+    def arrange(self, layout):
+        """The three columns side by side at their widths, or (the phone and tablet layouts) one
+        under another, as wide as the screen up to COMPACT_MAX px, so that the tab never
+        scrolls sideways (its 360 + 460 px columns were wider than a 390 px phone)."""
+        compact = layout in COMPACT
+        if compact == self._compact:
+            return
+        self._compact = compact
+        if compact:
+            fit = dict(width=None, sizing_mode="stretch_width", max_width=self.COMPACT_MAX)
+            for col in self._columns:
+                col.param.update(**fit)
+            for obj in (self._intro, self.note, *self._controls()):
+                obj.param.update(**fit)
+            self._row.objects = []
+            self._layout.objects = list(self._columns)
+        else:
+            for col, width in zip(self._columns, self.WIDTHS["columns"]):
+                col.param.update(width=width, sizing_mode="stretch_width" if width is None else None,
+                                 max_width=None)
+            for obj, width in ((self._intro, self.WIDTHS["intro"]), (self.note, self.WIDTHS["note"])):
+                obj.param.update(width=width, sizing_mode=None, max_width=None)
+            for obj in self._controls():
+                obj.param.update(width=self.WIDTHS["controls"], sizing_mode=None, max_width=None)
+            self._layout.objects = [self._row]
+            self._row.objects = list(self._columns)
 
 
 def _changes_text(changed):

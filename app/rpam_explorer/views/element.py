@@ -35,6 +35,9 @@ from .plots import COLOURS, DASHES, MODEL_ORDER
 CROSS_MODELS = tuple(m for m in MODEL_ORDER if m != "free-rotating")
 #: Half-size of the element figure [-].
 EXTENT = 1.9
+#: The element's square [px], and in the phone layout (a phone is at least 360 px wide, and
+#: one held sideways is 390 px high)
+SQUARE, PHONE_SQUARE = 470, 350
 #: Frames per second of play (one frame of the time cursor each tick).
 PLAY_FPS = 40
 
@@ -95,7 +98,7 @@ class ElementFigures:
         tools = "pan,wheel_zoom,reset,save"
         self.element = figure(title="The element at t", match_aspect=True, tools=tools,
                               x_range=(-EXTENT, EXTENT), y_range=(-EXTENT, EXTENT),
-                              x_axis_label="X₁ [-]", y_axis_label="X₂ [-]", width=470, height=470,
+                              x_axis_label="X₁ [-]", y_axis_label="X₂ [-]", width=SQUARE, height=SQUARE,
                               name="fig-element", css_classes=["rpam-element"])
         self.stress = figure(title="Mohr circle of stress (compression +)", match_aspect=True,
                              tools=tools, x_axis_label="σ/p [-]", y_axis_label="τ/p [-]",
@@ -418,13 +421,25 @@ class ElementView(param.Parameterized):
     def panel(self):
         if self._layout is None:
             f = self.figures
+            self._square = panes.Figure(f.element)
             self._layout = pn.Column(
                 panes.Markdown(INTRO, margin=(0, 10)),
                 pn.Row(self.pick_widget, panes.Figure(f.layout())),
                 self.key, self.note, self.gif.panel(),
-                pn.Row(panes.Figure(f.element), pn.Column(panes.Figure(f.stress), panes.Figure(f.rate))),
+                pn.Row(self._square, pn.Column(panes.Figure(f.stress), panes.Figure(f.rate))),
                 sizing_mode="stretch_width")
+            self.arrange(self.state.layout)
+            self.state.param.watch(lambda e: self.arrange(e.new), ["layout"])
         return self._layout
+
+    def arrange(self, layout):
+        """The element's square 470 px wide, or in the phone layout PHONE_SQUARE px: within a
+        390 px phone's width (at 470 px it scrolled sideways) and whole on the screen of one
+        held sideways (390 px high)."""
+        size = PHONE_SQUARE if layout == "phone" else SQUARE
+        fig = self.figures.element
+        if fig.width != size:
+            fig.width = fig.height = size
 
     def release(self):
         self.gif.release()
