@@ -9,6 +9,13 @@ same model, a fit of h from a start 50 % off with its profile-likelihood interva
 fit without the interval, and rpam.compare over the four default models (coaxial,
 double-shearing, revised-double-shearing, cosserat). Ratios are against the one solve.
 Target (issue 16): the fit of h <= 0.5 s on this machine.
+
+    python benchmarks/fit.py --coverage 400
+
+runs the coverage check of tests/rpam/fitting/test_fit.py::test_coverage_with_ar1_noise on more
+seeds (issue 34, item 6): rpam's revised model (h = 2, 2001 points) with AR(1) noise of rho = 0.9
+and 1 deg innovations; how often the 95 % interval holds h = 2 with the default errors="auto"
+(AR(1) here) and with errors="white", the median widths and the median rho, and the time per fit.
 """
 
 import argparse
@@ -28,7 +35,10 @@ MODEL = "revised-double-shearing"
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=7)
+    ap.add_argument("--coverage", type=int, metavar="SEEDS", help="run the AR(1) coverage check on SEEDS seeds")
     args = ap.parse_args(argv)
+    if args.coverage:
+        return coverage(args.coverage)
     r = rpam.solve(MODEL, phi=35, h=2)
     y = np.asarray(r.theta_T) + np.random.default_rng(1).normal(0.0, 1.0, r.t.size)
     data = rpam.Measured.from_arrays(r.t, theta_T=y, sigma=1.0)
@@ -49,6 +59,35 @@ def main(argv=None):
                      ("compare, 4 models (intervals off)", t_cmp)):
         print(f"{label:<52} {t * 1e3:9.2f} ms {t / t_solve:6.1f}x")
     print(f"target: fit h <= 500 ms: {'met' if t_fit <= 0.5 else 'NOT met'} ({t_fit * 1e3:.0f} ms)")
+
+
+def coverage(seeds, rho=0.9, sd=1.0):
+    import time
+
+    r = rpam.solve(MODEL, phi=35, h=2)
+    th = np.asarray(r.theta_T)
+    rpam.fit(rpam.Measured.from_arrays(r.t, theta_T=th), MODEL, phi=35)  # warm-up
+    out = {"auto": [], "white": []}
+    t0 = time.perf_counter()
+    for seed in range(seeds):
+        u = np.random.default_rng(seed).normal(0.0, sd, th.size)
+        e = np.empty(th.size)
+        e[0] = u[0] / np.sqrt(1.0 - rho * rho)
+        for k in range(1, th.size):
+            e[k] = rho * e[k - 1] + u[k]
+        m = rpam.Measured.from_arrays(r.t, theta_T=th + e)
+        for errors in out:
+            f = rpam.fit(m, MODEL, phi=35, errors=errors)
+            iv = f.intervals["h"]
+            out[errors].append((iv.low <= 2.0 <= iv.high, iv.width, f.rho))
+    dt = (time.perf_counter() - t0) / (2 * seeds)
+    print(f"AR(1) noise rho = {rho}, innovations {sd} deg, {th.size} points, {seeds} seeds, h = 2:")
+    for errors, v in out.items():
+        a = np.array(v, dtype=float)
+        extra = f", median rho {np.median(a[:, 2]):.3f}" if errors == "auto" else ""
+        print(f"  errors={errors!r:8}: 95 % interval holds h = 2 in {int(a[:, 0].sum())} of {seeds} "
+              f"({100 * a[:, 0].mean():.1f} %), median width {np.median(a[:, 1]):.4f}{extra}")
+    print(f"  {dt * 1e3:.0f} ms per fit (mean of both)")
 
 
 if __name__ == "__main__":

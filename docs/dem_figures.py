@@ -19,14 +19,16 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 
 def summarize(name):
     m = rpam.read_measured(dataset_path(name))
-    c = rpam.compare(m, intervals=True)
+    c = rpam.compare(m, intervals=True)  # errors="auto": AR(1) for every model where the residuals say so
+    cw = rpam.compare(m, errors="white")
     best = c.best
-    rev = rpam.fit(m, "revised-double-shearing", free=["h"])
+    rev = rpam.fit(m, "revised-double-shearing", free=["h"])  # auto: rho profiled with h
+    rev_w = rpam.fit(m, "revised-double-shearing", free=["h"], errors="white")
     ds = rpam.fit(m, "double-shearing", free=["phi"])
     i_best = np.asarray(best.result.i) if best.result is not None else None
     cols = {k: np.asarray(v) for k, v in rpam.read_csv(dataset_path(name))[1].items()}
     return {
-        "name": name, "m": m, "c": c, "best": best, "rev": rev, "ds": ds, "cols": cols,
+        "name": name, "m": m, "c": c, "cw": cw, "best": best, "rev": rev, "rev_w": rev_w, "ds": ds, "cols": cols,
         "mean_i": float(np.mean(m.i)), "mean_i_best": float(np.mean(np.asarray(best.result.i)))
         if i_best is not None else float("nan"),
         "mean_i_rev": float(np.mean(np.asarray(rev.result.i))),
@@ -35,22 +37,30 @@ def summarize(name):
     }
 
 
-def estimates_text(f):
-    if not f.free:
-        return "-"
-    return "; ".join(f"{f.estimate_text(p)} {f.interval_text(p)}" for p in f.free)
+def interval(f, p):
+    iv = f.intervals[p]
+    return iv.text() + ("" if iv.closed else f" ({iv.label})")
 
 
 def table(rows):
-    out = ["| run | wall [s] | particle-steps/s | mean I | phi_m [deg] | ranked first (weight) | its estimate, 95 % interval "
-           "| RMS [deg] | revised: h, 95 % interval | double-shearing: phi | mean i DEM / best / revised [deg] |",
-           "|---|---|---|---|---|---|---|---|---|---|---|"]
+    out = ["| run | wall [s] | particle-steps/s | mean I | phi_m [deg] | ranked first, white noise (weight) "
+           "| ranked first, AR(1) errors (weight), rho | revised: h, white-noise 95 % interval "
+           "| revised: h, AR(1) 95 % interval (rho; n_eff of n) | RMS [deg] | double-shearing: phi | "
+           "mean i DEM / best / revised [deg] |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        b = r["best"]
-        w = r["c"].rows()[0]["weight"]
+        b, c, cw, rev, rw = r["best"], r["c"], r["cw"], r["rev"], r["rev_w"]
+        w, ww = c.weights[0], cw.weights[0]
+        best_txt = f"{b.model} ({w:.2f})" + (f", rho = {c.rho:.3f}" if c.errors == "ar1" else " (white)")
+        if b.free:
+            best_txt += ": " + ", ".join(b.estimate_text(p) for p in b.free)
+        ar1 = (f"{rev.estimate_text('h')} {interval(rev, 'h')} ({rev.rho:.3f}; {rev.n_effective:.0f} of {rev.n})"
+               if rev.errors == "ar1"
+               else "white chosen (r1 = {:.2f})".format(rev.autocorrelation))
         out.append(f"| {r['name']} | {r['wall']:.0f} | {r['ps']:.3g} | {r['mean_I']:.2g} | {r['phi_m']:.1f} | "
-                   f"{b.model} ({w:.2f}) | {estimates_text(b)} | {b.rms:.2f} | {estimates_text(r['rev'])} | "
-                   f"{estimates_text(r['ds'])} | {r['mean_i']:.2f} / {r['mean_i_best']:.2f} / {r['mean_i_rev']:.2f} |")
+                   f"{cw.best.model} ({ww:.2f}) | {best_txt} | {rw.estimate_text('h')} {interval(rw, 'h')} | "
+                   f"{ar1} | {b.rms:.2f} | {r['ds'].estimate_text('phi')} | "
+                   f"{r['mean_i']:.2f} / {r['mean_i_best']:.2f} / {r['mean_i_rev']:.2f} |")
     return "\n".join(out)
 
 

@@ -81,7 +81,7 @@ ERRORS = ("auto", "white", "ar1")
 RHO_MAX = 0.999
 #: Grid of rho before the golden-section search of its maximum likelihood.
 RHO_GRID = 41
-#: Two-sided level of the test of the lag-1 autocorrelation that ``errors="auto"`` makes.
+#: One-sided level of the test of a positive lag-1 autocorrelation that ``errors="auto"`` makes.
 AUTO_ALPHA = 0.05
 #: Residuals with an RMS at or below this [deg] are the integrator's round-off (tolerance 1e-12
 #: relative in radians), not noise: ``errors="auto"`` keeps white noise for them.
@@ -1130,8 +1130,8 @@ def fit(data, model, free=("h",), *, start=None, level=0.95, intervals=True, mul
         likelihood with the first point's stationary variance; rho in [-0.999, 0.999] is
         estimated with the parameters and maximised out of every profile, and counts in k.
         ``"auto"`` (default): the white-noise fit, kept as it is unless the lag-1
-        autocorrelation of its residuals is significant (|r1| > 1.96 / sqrt(n)), then the AR(1)
-        fit. The result reports the autocorrelation, the effective sample size and a
+        autocorrelation of its residuals is significantly positive (r1 > 1.645 / sqrt(n)), then
+        the AR(1) fit. The result reports the autocorrelation, the effective sample size and a
         one-line ``warning``.
     rho : float, optional
         Hold the AR(1) coefficient at this value, -0.999 <= rho <= 0.999, instead of
@@ -1420,10 +1420,12 @@ def _n_effective(n, rho):
 
 
 def _significant(r1, n):
-    """Is a lag-1 autocorrelation r1 of n white residuals significant (two-sided, AUTO_ALPHA)?"""
+    """Is a lag-1 autocorrelation r1 of n white residuals significantly positive (one-sided,
+    AUTO_ALPHA: r1 > 1.645 / sqrt(n))? A negative one makes the white-noise interval too wide,
+    not too narrow, and is left to errors="ar1"."""
     from scipy.stats import norm
 
-    return math.isfinite(r1) and abs(r1) > float(norm.ppf(1.0 - AUTO_ALPHA / 2.0)) / math.sqrt(n)
+    return math.isfinite(r1) and r1 > float(norm.ppf(1.0 - AUTO_ALPHA)) / math.sqrt(n)
 
 
 def _correlated(f):
@@ -1441,8 +1443,6 @@ def _warning(f, white=None):
     what = (f"residuals correlated (lag-1 autocorrelation {src.autocorrelation:.2f}, effective sample size "
             f"{src.n_effective:.0f} of {src.n})")
     if f.errors == "white":
-        if f.autocorrelation < 0:
-            return what + ": the white-noise interval is too wide; errors='ar1' (--errors ar1) accounts for it"
         return what + ": the white-noise interval is too narrow; use errors='ar1' (--errors ar1)"
     line = (what + f": the white-noise interval is unreliable; the intervals use the AR(1) error model "
             f"(rho = {f.rho:.3f})")

@@ -161,7 +161,7 @@ def test_ar1_result_reports_rho_and_the_effective_sample_size(tmp_path):
 def test_auto_keeps_the_white_noise_fit_bit_for_bit_when_the_residuals_are_not_correlated():
     m = noisy(REVISED, 1.0, 7, n=201, phi=35, h=2)
     a, w = fit(m, REVISED, phi=35), fit(m, REVISED, phi=35, errors="white")
-    assert a.errors == w.errors == "white" and abs(a.autocorrelation) < 1.96 / math.sqrt(201)
+    assert a.errors == w.errors == "white" and a.autocorrelation < 1.645 / math.sqrt(201)
     assert a.warning == "" and math.isnan(a.rho) and a.n_effective <= 201
     assert a.to_json() == w.to_json() and np.array_equal(a.residuals, w.residuals)
     # forced AR(1) on white noise: rho near 0 and nearly the same interval
