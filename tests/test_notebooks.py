@@ -59,6 +59,9 @@ EXPECTED = {
     "dem.ipynb": [                                         # docs/dem.md: the shipped runs ranked
         r"1\s+revised-double-shearing\s+h = 26 ",              # rpam-dense-a0.4 ranked first
         r"lag-1 autocorrelation of the revised fit's residuals: 0\.88",
+        r"errors = AR\(1\) with rho = 0\.890 for every model",     # docs/fitting.md: correlated residuals
+        r"revised, AR\(1\):\s+h = 26 interval = \[9\.38253, inf\) \(upper open\)",
+        r"rpam-loose-a0\.1\s+auto\s+-> ar1\s+first: revised-double-shearing\s+h = 8\.3 ",
     ],
 }
 

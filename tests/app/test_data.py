@@ -4,6 +4,7 @@ uploaded, drawn on the explorer's plots (the points are rpam's Measured arrays),
 hostile uploads give one line each and keep the last good data; the tab and the points add
 nothing to a fresh session's document."""
 
+import html
 import sys
 from pathlib import Path
 
@@ -289,3 +290,17 @@ def test_a_shipped_dem_run_loads_in_a_click_with_its_loading_from_the_file(ex, d
     assert dv.load_dataset("no-such-run") is None
     assert "no-such-run" in dv.message.object and "rpam-dense-a0.4" in dv.message.object
     assert dv.measured is m  # the run loaded before is kept
+
+
+def test_the_fit_says_when_its_residuals_are_correlated(ex, dv):
+    """A fit whose residuals are correlated (a shipped DEM run: lag-1 autocorrelation 0.88)
+    shows rpam's error model, rho, the effective sample size and rpam's one-line warning."""
+    dv.load_dataset("rpam-dense-a0.4")
+    dv.settings.model, dv.settings.free = "revised-double-shearing", ["h"]
+    dv.fit()
+    f = dv.result
+    assert f is not None and f.errors == "ar1" and f.warning
+    text = dv.fit_text.object
+    assert "errors: AR(1), ρ = " + f"{f.rho:.3f}" in text
+    assert f"effective sample size {f.n_effective:.0f} of {f.n}" in text
+    assert html.escape(f.warning) in text

@@ -85,6 +85,14 @@ def fit_html(f, origin):
     fixed = [f"{_value(k, float(v))} ({origin.get(k, 'fixed')})" for k, v in f.fixed.items() if v is not None]
     items.append(f"model: {e(rpam.MODELS[f.model].title)}" + (f"; fixed: {e(', '.join(fixed))}" if fixed else ""))
     items.append("σ given per point" if f.sigma_known else f"σ estimated = {f.sigma:.6g}°")
+    # the residuals' correlation and the error model rpam chose (docs/fitting.md)
+    errors = "AR(1)" if f.errors == "ar1" else "white noise"
+    rho = f", ρ = {f.rho:.3f}" if f.rho is not None else ""
+    if f.autocorrelation is not None and f.n_effective is not None:
+        items.append(f"errors: {errors}{rho}; residuals' lag-1 autocorrelation {f.autocorrelation:.3f}, "
+                     f"effective sample size {f.n_effective:.0f} of {f.n}")
+    if f.warning:
+        items.append(f"<strong>{e(f.warning)}</strong>")
     if f.free:
         items.append(f"intervals: {pct} profile likelihood, {e(f.statistic)}")
     items.append(f"converged: {'yes' if f.converged else 'no'} — {e(f.message)}")
