@@ -28,6 +28,7 @@ pytest.importorskip("jupyterlab")
 pytest.importorskip("panel")
 
 from conftest import ARTIFACTS, served  # noqa: E402
+from pagekit import drawn  # noqa: E402
 
 pytestmark = pytest.mark.browser
 NOTEBOOK = Path(__file__).resolve().parents[2] / "docs" / "examples" / "quickstart.ipynb"
@@ -160,7 +161,8 @@ def test_the_inline_explorers_phi_slider_changes_the_plotted_data(page, jupyterl
         wait(page, f"execution count on code cell {k}", RAN, k)
     wait(page, "inline explorer with its plots", DATA, "theta-double-shearing")
     before = np.array(page.evaluate(DATA, "theta-double-shearing"), dtype=float)
-    assert np.array_equal(before, rpam.solve("double-shearing", phi=35.0).theta_T)
+    r = rpam.solve("double-shearing", phi=35.0)  # drawn thinned for display (views/thinning.py)
+    assert np.array_equal(before, drawn(r.theta_D, r.theta_T)[1])
     sliders = page.evaluate(SLIDERS)
 
     handle = page.locator(".jp-OutputArea .rpam-phi .noUi-handle")
@@ -173,7 +175,8 @@ def test_the_inline_explorers_phi_slider_changes_the_plotted_data(page, jupyterl
     assert len(moved) == 1, moved  # the phi slider, one step down (as the browser rounds it)
     (phi,) = moved.values()
     assert phi == pytest.approx(34.5, abs=1e-9)
-    assert np.array_equal(after, rpam.solve("double-shearing", phi=phi).theta_T)
+    r = rpam.solve("double-shearing", phi=phi)
+    assert np.array_equal(after, drawn(r.theta_D, r.theta_T)[1])
     page.screenshot(path=str(artifacts / "jupyter-explorer.png"), full_page=True)
     # every script and stylesheet came from the local JupyterLab: with PANEL_INLINE=1 the
     # explorer's document names Panel's Jupyter server extension for its stylesheets

@@ -12,7 +12,13 @@ import pytest
 
 import rpam
 from conftest import served  # tests/browser/conftest.py's server helpers (served.py)
-from pagekit import data, open_page, set_number, texts, wait_changed, widget_value, ys
+from pagekit import data, drawn, open_page, set_number, texts, wait_changed, widget_value, ys
+
+
+def _drawn_theta(phi):
+    """Spencer's theta_T at ``phi`` as the plot draws it (rpam's curve thinned for display)."""
+    r = rpam.solve("double-shearing", phi=phi)
+    return drawn(r.theta_D, r.theta_T)[1]
 
 pytestmark = pytest.mark.browser
 
@@ -98,13 +104,13 @@ def test_a_failing_callback_is_answered_in_its_session_only(browser, fault_serve
         before = ys(b, "theta-double-shearing")
         set_number(b, "rpam-phi", 25)
         wait_changed(b, "theta-double-shearing", before)
-        assert np.array_equal(ys(b, "theta-double-shearing"), rpam.solve("double-shearing", phi=25.0).theta_T)
+        assert np.array_equal(ys(b, "theta-double-shearing"), _drawn_theta(25.0))
         assert b.locator(".rpam-message:visible").count() == 0 and not watch_b.errors
         # and so does the failed one, at the next change
         set_number(a, "rpam-phi", 30)
         wait_changed(a, "theta-double-shearing", shown_a)
         a.locator(".rpam-msg-other").first.wait_for(state="hidden", timeout=10000)
-        assert np.array_equal(ys(a, "theta-double-shearing"), rpam.solve("double-shearing", phi=30.0).theta_T)
+        assert np.array_equal(ys(a, "theta-double-shearing"), _drawn_theta(30.0))
         assert liveness(fault_server) == 200
         assert "InjectedFault" in fault_server.log()  # the traceback is in the server's log
     finally:
@@ -131,7 +137,7 @@ def test_a_client_leaving_mid_update_leaves_the_server_serving(browser, server):
         set_number(page, "rpam-phi", 20)
         wait_changed(page, "theta-double-shearing", before)
         assert data(page, "theta-double-shearing")["ys"][0] == pytest.approx(
-            list(rpam.solve("double-shearing", phi=20.0).theta_T), abs=0)
+            list(_drawn_theta(20.0)), abs=0)
     finally:
         page.close()
     assert liveness(server) == 200
