@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import importlib.util
 import os
 import statistics
 import sys
@@ -32,14 +31,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _load(name, file):
-    spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / file)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+sys.path.insert(0, str(ROOT / "benchmarks"))
+import opening  # noqa: E402  (benchmarks/opening.py: its server start, clients and CPU readings)
 
-
-opening = _load("rpam_opening_bench", "opening.py")
 load = opening.load
 
 

@@ -117,24 +117,31 @@ def curve_label(view, model, r):
     return spec.title
 
 
-def theta_data(view, model):
-    """Column data of the theta_T - theta_D plot for one model (lines, or band polygons)."""
+def _lines(view, model, curve):
+    """Column data of one model's curves: ``curve(r)`` gives each result's (x, y) as drawn,
+    thinned for display (thinning.py; the CSV has every sample)."""
     batch = view.curves.get(model)
-    if batch is None:
-        return _empty_lines()
-    cols = shades(model, len(batch))
     out = _empty_lines()
-    for r, c in zip(batch, cols):
-        if r.is_band:  # thinned for display (thinning.py): the CSV has every sample
-            x, y = _polygon(*thin_band(r.theta_D, r.theta_T_lower, r.theta_T_upper))
-        else:
-            x, y = thin(r.theta_D, _masked(r.theta_T))
+    if batch is None:
+        return out
+    for r, c in zip(batch, shades(model, len(batch))):
+        x, y = curve(r)
         out["xs"].append(x)
         out["ys"].append(y)
         out["color"].append(c)
         out["value"].append(_family_value(view, model, r))
         out["label"].append(curve_label(view, model, r))
     return out
+
+
+def theta_data(view, model):
+    """Column data of the theta_T - theta_D plot for one model (lines, or band polygons)."""
+    def curve(r):
+        if r.is_band:
+            return _polygon(*thin_band(r.theta_D, r.theta_T_lower, r.theta_T_upper))
+        return thin(r.theta_D, _masked(r.theta_T))
+
+    return _lines(view, model, curve)
 
 
 def _family_value(view, model, r):
@@ -149,23 +156,12 @@ def _x(r, x_axis):
 
 def i_data(view, model, x_axis):
     """Column data of the i plot for one model (lines, or the band's +/- phi/2 polygons)."""
-    batch = view.curves.get(model)
-    if batch is None:
-        return _empty_lines()
-    cols = shades(model, len(batch))
-    out = _empty_lines()
-    for r, c in zip(batch, cols):
-        if r.is_band:  # thinned for display (thinning.py)
-            lo, hi = rpam.band_deviation(r)
-            x, y = _polygon(*thin_band(_x(r, x_axis), lo, hi))
-        else:
-            x, y = thin(_x(r, x_axis), _masked(r.i))
-        out["xs"].append(x)
-        out["ys"].append(y)
-        out["color"].append(c)
-        out["value"].append(_family_value(view, model, r))
-        out["label"].append(curve_label(view, model, r))
-    return out
+    def curve(r):
+        if r.is_band:
+            return _polygon(*thin_band(_x(r, x_axis), *rpam.band_deviation(r)))
+        return thin(_x(r, x_axis), _masked(r.i))
+
+    return _lines(view, model, curve)
 
 
 def bounds_data(view, x_axis):
