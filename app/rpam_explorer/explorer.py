@@ -72,6 +72,10 @@ class Explorer(Steps, pn.viewable.Viewer):
         self._tabs = None  # the layout, once built
         self._pending = None  # the scheduled text update, if any
         self._busy = False
+        # the link is written once the page is up: a value written before would reach the
+        # page with the document, the page would send back its own address as it starts,
+        # and the two could cross (Location.from_request holds the address until then)
+        self._page_up = False
         if session_args is None and served():
             session_args = pn.state.session_args
         # ?exercise=NAME&student=ID: the student's variant, its settings under the link's own
@@ -108,7 +112,7 @@ class Explorer(Steps, pn.viewable.Viewer):
             # (a per-session setting; a weak reference, so the session can still be freed)
             ref = weakref.WeakMethod(self._on_callback_error)
             pn.config.exception_handler = lambda exc: _call_or_log(ref, exc)
-            pn.state.onload(self._update_url)  # the link in the address bar, once the page is up
+            pn.state.onload(self._on_page_up)  # the link in the address bar, once the page is up
             pn.state.onload(gcpolicy.session_started)
             browser.install(pn.state.curdoc)
             a11y.install(pn.state.curdoc, self._accessible_names())
@@ -345,8 +349,12 @@ class Explorer(Steps, pn.viewable.Viewer):
         self.controls.download.filename = self._csv_filename()
         return io.StringIO(self.csv_text())
 
+    def _on_page_up(self):
+        self._page_up = True
+        self._update_url()
+
     def _update_url(self):
-        loc = pn.state.location if served() else None
+        loc = pn.state.location if served() and self._page_up else None
         if loc is None:
             return
         search = query.write(self.settings()) + (self.exercise.link_suffix() if self.exercise else "")

@@ -29,6 +29,8 @@ import rpam  # noqa: E402
 from rpam_explorer.serving import answers as answers_db  # noqa: E402
 from rpam_explorer.serving import teacher  # noqa: E402
 
+from .._threads import run_in_thread  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[2]
 PG_URL = os.environ.get("RPAM_TEST_POSTGRES_URL", "postgresql://rpam:rpam@127.0.0.1:5432/rpam_test")
 TOKEN = "a-teachers-token-0123456789"
@@ -287,7 +289,7 @@ def _fetch(app_patterns, path, headers=None):
         finally:
             server.stop()
 
-    return asyncio.run(run())
+    return run_in_thread(run, 180)
 
 
 @pytest.fixture
@@ -422,7 +424,7 @@ def test_answers_from_40_concurrent_sessions_arrive_once_each(backend, capsys):
 
     try:
         t0 = time.perf_counter()
-        results = asyncio.run(all_of_them())
+        results = run_in_thread(all_of_them, 600)
         took = time.perf_counter() - t0
         failed = [r for r in results if isinstance(r, BaseException)]
         assert not failed, f"{len(failed)} sessions failed: {failed[:3]!r}"
