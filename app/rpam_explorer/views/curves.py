@@ -122,6 +122,7 @@ class CurvesView(Steps):
         # shown: (view, t, x_axis) that the first plots() will show, if known: the figures
         # are then copied already showing it, and that first plots() leaves them as they are
         self.figures = Figures.copied(shown)
+        self.figures.watch_zoom()  # per session (a copied template holds no callback)
         self._shown = shown
         yield
         self._presets = None

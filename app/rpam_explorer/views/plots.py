@@ -13,13 +13,14 @@ import numpy as np
 from bokeh.core.properties import value
 from bokeh.models import (AllIndices, AllLabels, BasicTicker, BasicTickFormatter, ColumnDataSource, CustomJS,
                           Grid, HoverTool, Legend, LegendItem, Line, LinearAxis, LinearScale, MultiLine,
-                          Patches, Scatter, Span, Title, UnionRenderers, VStrip)
+                          Patches, Range1d, Scatter, Span, Title, UnionRenderers, VStrip)
 from bokeh.plotting import figure
 
 import rpam
 
 from ..patches import copies
 from ..steps import Steps
+from .ranges import ZoomWatch, extent, set_range, sticky_range
 from .thinning import thin, thin_band
 
 #: Drawing order of the models.
@@ -381,11 +382,13 @@ class Figures(Steps):
 
         yield
         # --- theta_T against theta_D ---
+        # ranges the server sets, still while a slider moves (ranges.py; :meth:`_fit_ranges`)
+        still = lambda: dict(x_range=Range1d(0, 1), y_range=Range1d(0, 1))  # noqa: E731
         self.theta = figure(title="θ_T against θ_D", name="fig-theta", css_classes=["rpam-plot-theta"],
-                            **common)
+                            **still(), **common)
         self._axes(self.theta, "θ_D [°]", "θ_T [°]")
         # --- i against t or theta_D ---
-        self.dev = figure(title="Deviation i = θ_D − θ_T", css_classes=["rpam-plot-i"], **common)
+        self.dev = figure(title="Deviation i = θ_D − θ_T", css_classes=["rpam-plot-i"], **still(), **common)
         self._axes(self.dev, X_AXES["t"], "i [°]")
         self.src_bounds = self._cds(_empty_lines(), name="i-bounds")
         # where a model has no real solution: shaded strips, named in the legend
@@ -544,6 +547,44 @@ class Figures(Steps):
         note = "\n".join(_short_note(n) for n in view.notes) or NO_NOTE
         _assign(self.note_theta, "text", note)
         _assign(self.note_i, "text", note)
+        # a new meaning of the i plot's x: its old zoom means nothing there
+        self._fit_ranges(new_x=self._signatures.get("x_axis", x_axis) != x_axis)
+        self._signatures["x_axis"] = x_axis
+
+    def watch_zoom(self):
+        """Follow the user's pan and zoom of the θ_T–θ_D and i plots (ranges.ZoomWatch: new
+        ranges then change only what reset goes back to). Per session, after copying: a
+        template holds no Python callback."""
+        self._zoom = {fig: ZoomWatch(fig) for fig in (self.theta, self.dev)}
+
+    def _drawn_by(self, fig):
+        """The column data sources ``fig`` draws whose extent its ranges hold."""
+        if fig is self.theta:
+            return [*self.src_theta.values(), self.src_theta_data]
+        return [*self.src_i.values(), self.src_bounds, self.src_i_data]
+
+    def _fit_ranges(self, new_x=False):
+        """The θ_T–θ_D and i plots' ranges: what they draw, padded and rounded (ranges.py),
+        kept while the data still fills them; the i plot's x anew when ``new_x``."""
+        zoom = getattr(self, "_zoom", {})
+        for fig in (self.theta, self.dev):
+            sources = [s for s in self._drawn_by(fig) if s is not None]
+            for rng, keys in ((fig.x_range, ("xs", "x")), (fig.y_range, ("ys", "y"))):
+                arrays = []
+                for src in sources:
+                    lines, points = (src.data.get(k) for k in keys)
+                    arrays.extend(lines if lines is not None else ())  # a multi-line's list
+                    if points is not None:
+                        arrays.append(points)
+                ext = extent(arrays)
+                if ext is None:
+                    continue
+                fresh = new_x and fig is self.dev and rng is fig.x_range
+                bounds = sticky_range(*ext, None if fresh else (rng.reset_start, rng.reset_end))
+                watch = zoom.get(fig)
+                if fresh and watch is not None:
+                    watch.zoomed = False
+                set_range(rng, bounds, zoomed=watch is not None and watch.zoomed and not fresh)
 
     def _set(self, src, key, signature, make):
         """Replace ``src.data`` unless its content is known to be what ``signature`` names.
@@ -571,6 +612,7 @@ class Figures(Steps):
         self._measured = measured
         _replace(self.src_theta_data, {"x": measured.theta_D, "y": measured.theta_T})
         self._measured_x(x_axis, force=True)
+        self._fit_ranges()
         text = label or f"measured: {measured.source} ({measured.n} points)"
         for item in self._data_items.values():
             if getattr(item.label, "value", None) != text:
