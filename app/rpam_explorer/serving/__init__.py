@@ -202,9 +202,10 @@ def _session_setup():
     if patches.active("closed"):
         quiet_closed_connections()  # on this loop (idempotent)
     pin_local_resources()  # stylesheets from this server even when sessions open at once
-    # FilePond (the table upload), from this server; and not Panel's signatures of every
+    # not "filedropper": FilePond is brought into a page when an upload is first shown
+    # (views/lazy_assets.py), not sent with every page; and not Panel's signatures of every
     # Panel class for IDEs' completion, remade on each call (4.5 of its 5.4 ms a session)
-    pn.extension("filedropper", notifications=False, design="native", apply_signatures=False)
+    pn.extension(notifications=False, design="native", apply_signatures=False)
     pn.config.throttled = False
 
 

@@ -31,6 +31,7 @@ from ..patches.workarounds import one_message
 from ..state import FLOW_LABELS, FLOW_SETTINGS, flow_settings
 from .flow_controls import safe_name
 from .curves import COMPACT
+from .lazy_assets import DropperSlot
 from .plots import MODEL_ORDER
 from .uploads import UPLOAD_MAX_BYTES, csv_dropper
 
@@ -158,6 +159,7 @@ class DataView:
         W, p, sl = pn.widgets, self.settings.param, dict(width=320)
         mb = UPLOAD_MAX_BYTES / 1e6
         self.dropper = csv_dropper("rpam-data-upload", lambda name, data: self.receive(name, data), **sl)
+        self.upload = DropperSlot(self.dropper)  # FilePond loaded into the page when shown (lazy_assets.py)
         self.note = panes.HTML(
             "<p>CSV with <code>t_s</code> [s] and <code>theta_T_deg</code> or <code>i_deg</code> [°], "
             "optionally <code>sigma_deg</code> [°] (each point's uncertainty); other columns are "
@@ -364,7 +366,7 @@ class DataView:
             w = self.widgets
             self._intro = panes.Markdown(INTRO, margin=(0, 10), width=340)
             self._columns = (
-                pn.Column(self._intro, self.note, self.dropper, self.dataset, self.dataset_button,
+                pn.Column(self._intro, self.note, self.upload.panel, self.dataset, self.dataset_button,
                           self.message, self.info, width=360),
                 pn.Column(panes.Markdown("### Fit", margin=(0, 10)), w["model"], w["free"], self.fit_button,
                           self.fit_text, self.use, self.applied, self.download, width=460),
@@ -373,6 +375,7 @@ class DataView:
             self._row = pn.Row(sizing_mode="stretch_width")
             self._layout = pn.Column(self._row, sizing_mode="stretch_width")
             self._compact = None
+            self.upload.show()  # the tab is shown: its upload brought in
             self.arrange(self.state.layout)
             self.state.param.watch(lambda e: self.arrange(e.new), ["layout"])
         return self._layout
@@ -400,6 +403,7 @@ class DataView:
                 col.param.update(**fit)
             for obj in (self._intro, self.note, *self._controls()):
                 obj.param.update(**fit)
+            self.upload.panel.sizing_mode = "stretch_width"
             self._row.objects = []
             self._layout.objects = list(self._columns)
         else:
@@ -410,6 +414,7 @@ class DataView:
                 obj.param.update(width=width, sizing_mode=None, max_width=None)
             for obj in self._controls():
                 obj.param.update(width=self.WIDTHS["controls"], sizing_mode=None, max_width=None)
+            self.upload.panel.sizing_mode = None
             self._layout.objects = [self._row]
             self._row.objects = list(self._columns)
 

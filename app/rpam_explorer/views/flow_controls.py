@@ -24,6 +24,7 @@ import panel as pn
 from ..patches import panes
 from ..patches.workarounds import no_debounce, one_message
 from ..state import FLOW_SETTINGS
+from .lazy_assets import DropperSlot
 from .messages import message_pane
 from .uploads import UPLOAD_MAX_BYTES, csv_dropper
 
@@ -56,6 +57,7 @@ class FlowControls:
         self.place = None  # set by the sidebar: puts the area in its place once built
         self.built = False
         self.dropper = None
+        self.upload = None  # the dropper's place (lazy_assets.DropperSlot): FilePond comes when shown
         self.upload_note = None
         self._dir = None
         self._uploads = []  # paths written, oldest first
@@ -75,6 +77,7 @@ class FlowControls:
         w["shape"] = W.RadioButtonGroup.from_param(p.shape, css_classes=["rpam-shape"], **sl)
         mb = UPLOAD_MAX_BYTES / 1e6
         self.dropper = csv_dropper("rpam-upload", lambda name, data: self.receive(name, data), **sl)
+        self.upload = DropperSlot(self.dropper)
         self.upload_note = panes.HTML(
             f"<p>CSV of L(t): <code>t_s,L11_per_s,L12_per_s,L21_per_s,L22_per_s</code> [s, 1/s], "
             f"t from 0 increasing, piecewise linear between rows; at most {mb:g} MB here "
@@ -88,7 +91,7 @@ class FlowControls:
         m = self._messages
         self.area = pn.Column(w["gamma_amplitude"], m["gamma_amplitude"], w["gamma_dot"], m["gamma_dot"],
                               w["shape"], m["shape"], w["rate"], m["rate"], w["angle"], m["angle"],
-                              self.upload_note, self.dropper, self.file_text, m["flow_file"], margin=0)
+                              self.upload_note, self.upload.panel, self.file_text, m["flow_file"], margin=0)
         self.show_for(self.state.flow)
         if self.place is not None:
             self.place(self.area)
@@ -102,8 +105,10 @@ class FlowControls:
             return
         for name in FLOW_WIDGETS:
             self._set_visible(self._widgets[name], name in uses)
-        for obj in (self.upload_note, self.dropper, self.file_text):
+        for obj in (self.upload_note, self.upload.panel, self.file_text):
             self._set_visible(obj, flow == "table")
+        if flow == "table":
+            self.upload.show()  # FilePond into the page only for the table flow
         self._set_visible(self.area, flow != "rpam")
 
     @staticmethod

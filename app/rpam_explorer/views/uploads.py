@@ -29,12 +29,18 @@ UPLOAD_MAX_BYTES = 5 * 10**6
 def csv_dropper(css_class, on_file, **kw):
     """A FileDropper for one CSV of at most :data:`UPLOAD_MAX_BYTES` (refused in the browser
     before it is sent; sent in 1 MB chunks), calling ``on_file(name, data)`` with the file
-    that arrived (:func:`arrived`)."""
+    that arrived (:func:`arrived`).
+
+    No image preview, so that a page does not load its 105 KB plugin (lazy_assets.py): the
+    previews are ``["pdf"]``, not ``[]``, since Panel's FileDropper model has the default
+    ``[]`` in Python and ``["image", "pdf"]`` in the browser, so an empty list is not sent
+    (Bokeh sends only what differs from the Python default) and the browser would register
+    both plugins. The PDF one (2.5 KB) acts only on PDF files, which this dropper refuses."""
     import panel as pn
 
     dropper = pn.widgets.FileDropper(accepted_filetypes=[".csv", "text/csv", "text/plain"], multiple=False,
                                      max_file_size=f"{UPLOAD_MAX_BYTES / 1e6:g}MB", chunk_size=10**6,
-                                     layout="compact", css_classes=[css_class], **kw)
+                                     layout="compact", previews=["pdf"], css_classes=[css_class], **kw)
     seen = {}
 
     def changed(event):

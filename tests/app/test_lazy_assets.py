@@ -1,0 +1,118 @@
+"""issue 32 item 2, a light page: FilePond (Panel's FileDropper's JS and CSS) is not in the
+served page, only brought in by a dropper's slot when an upload is first shown
+(views/lazy_assets.py); and the served static files' cache headers."""
+
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "app"))
+pn = pytest.importorskip("panel")
+
+from rpam_explorer.views import lazy_assets  # noqa: E402
+from rpam_explorer.views.lazy_assets import DropperSlot, FilePondLoader, filepond_files  # noqa: E402
+from rpam_explorer.views.uploads import csv_dropper  # noqa: E402
+
+PANEL_DIST = Path(pn.__file__).parent / "dist"
+LOCAL = "static/extensions/panel/"
+
+
+def _on_disk(url):
+    """The file of Panel's dist folder a relative static URL names."""
+    path = url.split("?", 1)[0]
+    assert path.startswith(LOCAL), url
+    return PANEL_DIST / path[len(LOCAL):]
+
+
+def test_the_files_are_panels_bundled_copies_from_this_server_versioned():
+    scripts, css = filepond_files(["pdf"])
+    names = [u.split("?")[0].rsplit("/", 1)[-1] for u in scripts]
+    assert "filepond.min.js" in names and "filepond-plugin-file-validate-type.js" in names
+    assert "filepond-plugin-file-validate-size.js" in names
+    assert "filepond-plugin-pdf-preview.min.js" in names
+    assert not any("image-preview" in u for u in scripts + css)  # the 105 KB plugin left out
+    assert any(u.split("?")[0].endswith("/filepond.css") for u in css)
+    for url in scripts + css:
+        assert "://" not in url and not url.startswith("/")  # this server's route, relative to the page
+        assert url.endswith(f"?v={pn.__version__}"), url
+        assert _on_disk(url).is_file(), url
+
+
+def test_an_empty_previews_list_loads_both_preview_plugins():
+    """Panel's model sends [] as nothing, and the browser's default registers both."""
+    scripts, _ = filepond_files([])
+    assert any("image-preview" in u for u in scripts) and any("pdf-preview" in u for u in scripts)
+
+
+def test_the_explorers_droppers_ask_for_no_image_preview():
+    from bokeh.document import Document
+
+    dropper = csv_dropper("x", lambda name, data: None)
+    model = dropper.get_root(Document())
+    # what the browser gets: a value that differs from the model's default, so it is sent
+    assert model.properties_with_values(include_defaults=False)["previews"] == ["pdf"]
+
+
+def _slot():
+    return DropperSlot(csv_dropper("rpam-test-upload", lambda name, data: None), lazy=True)
+
+
+def test_a_slot_is_empty_until_shown_then_holds_the_loader():
+    slot = _slot()
+    assert list(slot.panel.objects) == [] and slot.status == "empty"
+    slot.show()
+    (loader,) = slot.panel.objects
+    assert isinstance(loader, FilePondLoader) and slot.status == "loading"
+    assert loader.scripts == filepond_files(slot.dropper.previews)[0]
+    slot.show()  # once
+    assert slot.panel.objects == [loader]
+
+
+def test_the_dropper_takes_the_loaders_place_once_loaded():
+    slot = _slot()
+    slot.show()
+    slot.loader.loaded = True  # what the page's script sets
+    assert slot.panel.objects == [slot.dropper] and slot.status == "ready"
+    slot.loader.failed = "late"  # nothing after it is in place
+    assert slot.panel.objects == [slot.dropper]
+
+
+def test_a_page_that_could_not_load_them_shows_one_line():
+    slot = _slot()
+    slot.show()
+    slot.loader.failed = "static/x/filepond.min.js?v=1 did not load <b>"
+    (pane,) = slot.panel.objects
+    assert pane is not slot.dropper and slot.status == "failed"
+    assert "could not be loaded" in pane.object and "filepond.min.js?v=1 did not load &lt;b&gt;" in pane.object
+    slot.loader.loaded = True  # a late answer does not bring a dropper into a failed slot
+    assert slot.panel.objects == [pane]
+
+
+def test_outside_a_server_the_dropper_is_there_at_once():
+    assert pn.state.curdoc is None and not lazy_assets.served()
+    slot = DropperSlot(csv_dropper("x", lambda name, data: None))
+    slot.show()
+    assert slot.panel.objects == [slot.dropper] and slot.loader is None
+
+
+def test_making_the_dropper_model_after_loading_logs_no_extension_warning(caplog):
+    """Panel warns that the 'filedropper' extension was not loaded (the page was sent
+    without it); the loader has loaded it, so the slot leaves that warning out."""
+    import logging
+
+    from bokeh.document import Document
+
+    from panel.io.state import set_curdoc
+
+    doc = Document()
+    with set_curdoc(doc):
+        pn.extension(notifications=False)  # the served session's list, without filedropper
+        slot = _slot()
+        root = slot.panel.get_root(doc)
+        slot.show()
+        with caplog.at_level(logging.WARNING):
+            slot.loader.loaded = True
+        assert root.children[0].__class__.__name__ == "FileDropper"
+    assert not [r for r in caplog.records if "filedropper" in r.getMessage()]
