@@ -166,9 +166,13 @@ function fix(root) {
     if (el.shadowRoot) { fix(el.shadowRoot); observe(el.shadowRoot); }
   }
 }
+// the text panes the server rewrites after a change hold no control: their new text is not
+// walked again (the walk and its attributes were a style recalculation of each change)
+const TEXT_PANES = '.rpam-readout, .rpam-cursor, .rpam-alt, .rpam-caption, .rpam-notes, .rpam-data-table';
 function observe(root) {
   if (A11Y.observed.has(root)) return;
   A11Y.observed.add(root);
+  if (root.host && root.host.matches && root.host.matches(TEXT_PANES)) return;
   new MutationObserver((records) => {
     if (!records.some((r) => r.target.nodeName !== 'STYLE')) return;  // Bokeh's style updates
     if (A11Y.timer === null) A11Y.timer = setTimeout(() => { A11Y.timer = null; fix(document); }, 150);
