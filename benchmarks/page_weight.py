@@ -209,7 +209,7 @@ def main(argv=None):
         print("  explorer's first visit, by bytes transferred:")
         for r in sorted(e[-1]["listing"].values(), key=lambda r: -r["bytes"]):
             url = r["url"].split("//", 1)[-1].split("/", 1)[-1][:70]
-            print(f"    {r['bytes']:9d}  {r['status']}  {r['encoding'] or '-':5s}  {r['cache'][:30] or '-':30s}  /{url}")
+            print(f"    {r['bytes']:9d}  {r['status']}  {r['encoding'] or '-':5s}  {r['cache'][:36] or '-':36s}  /{url}")
     return 0
 
 

@@ -1,9 +1,12 @@
 """issue 32 item 2, a light page: FilePond (Panel's FileDropper's JS and CSS) is not in the
 served page, only brought in by a dropper's slot when an upload is first shown
-(views/lazy_assets.py); and the served static files' cache headers."""
+(views/lazy_assets.py); and the served static files' cache headers (serving/static.py): a
+year for a versioned URL, else no-cache with an ETag."""
 
+import re
 import sys
 from pathlib import Path
+from urllib.parse import quote
 
 import pytest
 
@@ -11,9 +14,12 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "app"))
 pn = pytest.importorskip("panel")
 
+from rpam_explorer.serving import static  # noqa: E402
 from rpam_explorer.views import lazy_assets  # noqa: E402
 from rpam_explorer.views.lazy_assets import DropperSlot, FilePondLoader, filepond_files  # noqa: E402
 from rpam_explorer.views.uploads import csv_dropper  # noqa: E402
+
+from .test_serve import get_with_headers, server  # noqa: E402,F401  (a served explorer, a raw GET)
 
 PANEL_DIST = Path(pn.__file__).parent / "dist"
 LOCAL = "static/extensions/panel/"
@@ -116,3 +122,66 @@ def test_making_the_dropper_model_after_loading_logs_no_extension_warning(caplog
             slot.loader.loaded = True
         assert root.children[0].__class__.__name__ == "FileDropper"
     assert not [r for r in caplog.records if "filedropper" in r.getMessage()]
+
+
+# --- the static files' cache headers (serving/static.py), against the served explorer --------
+
+def test_both_static_routes_get_bokehs_handler_with_the_headers():
+    from bokeh.server.urls import toplevel_patterns
+
+    bokeh = {p[0]: p for p in toplevel_patterns}
+    got = static.patterns()
+    assert [p[0] for p in got] == list(static.STATIC_ROUTES)
+    for route, handler, *rest in got:
+        assert issubclass(handler, bokeh[route][1]) and issubclass(handler, static.CacheHeaders)
+        assert [id(x) for x in rest] == [id(x) for x in bokeh[route][2:]]  # the same folders' dict
+
+
+def get(port, path, headers=None):
+    return get_with_headers(port, quote(path, safe="/?=&%"), headers or {})
+
+
+@pytest.mark.server
+def test_the_page_names_no_filepond_file(server):
+    status, _, page = get(server.port, "/")
+    assert status == 200 and b"static/js/bokeh.min.js" in page
+    assert b"filepond" not in page.lower()
+
+
+@pytest.mark.server
+def test_versioned_static_files_are_kept_a_year_and_the_others_revalidated(server):
+    status, head, page = get(server.port, "/")
+    assert status == 200 and head.get("cache-control") == "no-store"  # the page itself: Panel's
+    refs = sorted(set(re.findall(rb'(?:src|href)="\.?/?(static/[^"]+\.(?:js|css)\?v=[^"]+)"', page)))
+    panel_js = [r.decode() for r in refs if r.startswith(b"static/extensions/panel/panel.min.js?v=")]
+    bokeh_js = [r.decode() for r in refs if r.startswith(b"static/js/bokeh.min.js?v=")]
+    assert panel_js and bokeh_js, refs
+    scripts, css = filepond_files(["pdf"])
+    versioned = [panel_js[0],  # a content hash
+                 f"static/extensions/panel/css/button.css?v={pn.__version__}",  # Panel's version
+                 scripts[0], css[0]]  # what the lazy loader asks for
+    for path in versioned:
+        status, head, body = get(server.port, "/" + path)
+        assert status == 200 and body, path
+        assert head.get("cache-control") == "public, max-age=31536000, immutable", (path, head)
+        assert "expires" in head
+    # BokehJS, from the static route of Panel's application at / (static.py): tornado's 10 years
+    status, head, _ = get(server.port, "/" + bokeh_js[0])
+    assert status == 200 and int(re.search(r"max-age=(\d+)", head["cache-control"]).group(1)) >= 31536000
+    # without a version: the same file, and one the page asks for as it is (Panel's module shim)
+    from panel.models.esm import ReactiveESM
+
+    shim = [u for u in ReactiveESM.__javascript__ if u.startswith("static/")]
+    assert shim and "?" not in shim[0]
+    for path in (panel_js[0].split("?")[0], scripts[0].split("?")[0], shim[0],
+                 "static/extensions/panel/assets/arc_spinner.svg"):
+        status, head, body = get(server.port, "/" + path)
+        assert status == 200 and body, path
+        assert head.get("cache-control") == "no-cache" and head.get("etag"), (path, head)
+        assert "expires" not in head
+        # asked again with its ETag: 304, nothing sent, still no-cache
+        status, again, body = get(server.port, "/" + path, {"If-None-Match": head["etag"]})
+        assert status == 304 and body == b"" and again.get("cache-control") == "no-cache", (path, again)
+    # a file that is not there is still not there
+    assert get(server.port, "/static/extensions/panel/nothing.js?v=1")[0] == 404
+    assert "Traceback" not in server.log()

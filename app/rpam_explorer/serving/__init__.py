@@ -331,7 +331,9 @@ def main(args=None, *, port=None, address=None, extra=(), prefix="python -m app.
 
 def serve_command():
     """Panel's ``serve`` command class with :data:`TORNADO_SETTINGS` added to the server's
-    keywords (its ``customize_kwargs``, the hook Panel and Bokeh document for subclasses)."""
+    keywords (its ``customize_kwargs``, the hook Panel and Bokeh document for subclasses),
+    and the teacher page's routes and the static files' cache headers (static.py) in its
+    ``extra_patterns``."""
     from panel.command.serve import Serve
 
     class RpamServe(Serve):
@@ -340,10 +342,12 @@ def serve_command():
             kwargs.update(TORNADO_SETTINGS)
             # the answers' schema made or migrated, and the teacher page's routes (Bokeh's
             # extra_patterns; none without RPAM_TEACHER_TOKEN): answers.py, teacher.py
-            from . import answers, teacher
+            from . import answers, static, teacher
 
             kwargs["extra_patterns"] = list(kwargs.get("extra_patterns") or []) + \
                 teacher.patterns(answers.start())
+            # the static files' Cache-Control: a year for a versioned URL, else no-cache (static.py)
+            kwargs["extra_patterns"] += static.patterns()
             return kwargs
 
     return RpamServe

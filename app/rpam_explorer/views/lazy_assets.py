@@ -2,9 +2,9 @@
 when an upload is first shown (issue 32: a page of at most 1 MB).
 
 Panel adds an extension's files to every page of a session that loads it
-(``pn.extension("filedropper")``): 135 KB of FilePond and its plugins, gzipped, in every
-first visit, although only the Data tab and the table flow's upload (both built when first
-opened) have a dropper. Panel's FileDropper view calls ``window.FilePond`` as it is
+(``pn.extension("filedropper")``): eight files of FilePond and its plugins, 0.27 MB (74 KB
+gzipped), in every first visit, although only the Data tab and the table flow's upload
+(both built when first opened) have a dropper. Panel's FileDropper view calls ``window.FilePond`` as it is
 rendered, so the files must be in the page before the dropper's model reaches it.
 
 :class:`DropperSlot` holds a dropper's place: when shown in a served session it holds a

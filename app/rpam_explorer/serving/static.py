@@ -1,0 +1,72 @@
+"""How long a browser may keep the served static files (issue 32 item 2: a second visit
+reuses what the first fetched).
+
+Bokeh serves BokehJS under ``/static/`` and each extension's files (Panel's) under
+``/static/extensions/<name>/`` with tornado's StaticFileHandler, which answers a file asked
+for with a version (``?v=...``: Bokeh's scripts carry a hash of their content, Panel's
+stylesheets and the lazily loaded FilePond files Panel's version) with
+``Cache-Control: max-age=315360000`` (ten years, but neither ``public`` nor ``immutable``,
+so a browser asks again when the page is reloaded), and one asked for without a version
+with no Cache-Control at all, which leaves the browser to guess how long it stays fresh
+(from its Last-Modified), so after an upgrade it could keep an old file.
+
+Here both routes get a subclass of Bokeh's own handler (the same files, the same checks of
+the path) that sends, for a versioned request, :data:`VERSIONED` (a year, ``immutable``:
+a new version is a new URL), and for any other, :data:`UNVERSIONED` (``no-cache``: the
+browser keeps the file but asks each time, and tornado's ETag answers 304 when it has not
+changed). They are registered through Bokeh's ``extra_patterns`` (a keyword of its server,
+which serving.serve_command passes), which Bokeh routes before its own patterns; the
+routes and handler classes are read from ``bokeh.server.urls.toplevel_patterns``, so
+nothing of Bokeh is changed. ``panel serve`` run by hand (without serving.main) has
+tornado's headers.
+
+What this reaches: every file under ``/static/extensions/`` (Panel's scripts and styles,
+its module shim and spinner, FilePond), the files that had no Cache-Control. BokehJS under
+``/static/js/`` is answered before these routes by the static route of the application
+Panel also serves at ``/`` (``--index app``; Bokeh puts each application's routes before
+``extra_patterns``), so it keeps tornado's ``max-age=315360000``: the page asks for it
+with its content hash only, so that is safe, only not ``immutable``. The ``/static/``
+route here serves what that one does not (nothing, with ``--index``).
+"""
+
+from __future__ import annotations
+
+#: A year [s], the longest RFC 9111 suggests.
+YEAR_S = 365 * 24 * 3600
+#: Cache-Control of a file asked for with a version.
+VERSIONED = f"public, max-age={YEAR_S}, immutable"
+#: Cache-Control of a file asked for without one.
+UNVERSIONED = "no-cache"
+#: Bokeh's static routes, as ``bokeh.server.urls.toplevel_patterns`` names them.
+STATIC_ROUTES = (r"/static/extensions/(.*)", r"/static/(.*)")
+
+
+class CacheHeaders:
+    """Mixin for a tornado StaticFileHandler: :data:`VERSIONED` or :data:`UNVERSIONED`."""
+
+    def versioned(self):
+        return bool(self.get_query_argument("v", "").strip())
+
+    def get_cache_time(self, path, modified, mime_type):
+        # tornado's Expires header then matches the Cache-Control set below
+        return YEAR_S if self.versioned() else 0
+
+    def set_extra_headers(self, path):
+        super().set_extra_headers(path)
+        self.set_header("Cache-Control", VERSIONED if self.versioned() else UNVERSIONED)
+
+
+def patterns():
+    """Bokeh's static routes, each with its handler class subclassed with
+    :class:`CacheHeaders` and its own arguments (the same dict of extension folders, which
+    Bokeh fills as extensions register), for the server's ``extra_patterns``. A route this
+    Bokeh does not have is left out (its files then have tornado's headers)."""
+    from bokeh.server.urls import toplevel_patterns
+    from tornado.web import StaticFileHandler
+
+    out = []
+    for route, handler, *rest in toplevel_patterns:
+        if route in STATIC_ROUTES and issubclass(handler, StaticFileHandler):
+            cached = type(f"Cached{handler.__name__}", (CacheHeaders, handler), {"__module__": __name__})
+            out.append((route, cached, *rest))
+    return out
