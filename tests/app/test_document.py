@@ -19,10 +19,12 @@ from ._helpers import _document_json, _opened  # noqa: E402
 #: made when first needed (a served session's document has one more, its template's), 283
 #: with the preset buttons one group and the duration, integration, family and window
 #: boxes built when the sidebar's "more" toggle is first opened, 279 with the status line
-#: in the readout's pane and the eps_v row made with its plot: each model costs the
+#: in the readout's pane and the eps_v row made with its plot, 289 with each legend in a
+#: figure of its own (plots.key_figure: two figures, toolbars, columns and a pair of ranges,
+#: for a legend drawn only when its items change, not with each slider step): each model costs the
 #: server about a millisecond to make and serialise (docs/deployment.md), so a change that
 #: adds many should say why and raise this.
-MODEL_BUDGET = 284
+MODEL_BUDGET = 290
 
 
 def test_a_fresh_session_stays_within_its_model_budget():

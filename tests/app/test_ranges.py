@@ -26,8 +26,8 @@ def test_a_nice_range_holds_the_padded_data_on_a_round_step(lo, hi):
 
 
 def test_the_rpam_field_theta_D_range_is_tight():
-    # theta_D from 45 deg down 360 deg: a tenth-of-span step (50 deg), not a sixth's (100 deg)
-    assert nice_range(-315.0, 45.0) == (-350.0, 100.0)
+    # theta_D from 45 deg down 360 deg, padded 18 deg each side: rounded out to 20 deg
+    assert nice_range(-315.0, 45.0) == (-340.0, 80.0)
 
 
 def test_a_range_is_kept_while_the_data_fills_it_and_replaced_when_it_does_not():

@@ -17,6 +17,13 @@ from rpam_explorer.views.plots import MODEL_ORDER  # noqa: E402
 from ._helpers import _opened, _text_of  # noqa: E402
 
 
+def _plot(pane):
+    """The figure a plot's pane shows (the θ_T–θ_D and i plots sit over their legend's
+    figure, plots.key_figure)."""
+    obj = pane.object
+    return obj.children[0] if hasattr(obj, "children") else obj
+
+
 def test_the_more_settings_are_built_when_first_opened_or_needed():
     """Duration, integration, curve family and readout window: not built when a session
     opens (their settings are the state's all the same), built under the toggle when it is
@@ -224,13 +231,18 @@ def test_legend_stand_ins_share_one_source_and_view_per_figure(ex):
     one made the legends rebuild), and the plotted renderers carry no nonselection glyph
     of their own."""
     f = ex.figures
-    for fig, stand_ins in ((f.theta, [*f.legend_theta.values(), f.legend_none_theta]),
-                           (f.dev, [*f.legend_i.values(), f.legend_none_i, f.legend_bounds])):
+    for fig, stand_ins in ((f.theta_key, [*f.legend_theta.values(), f.legend_none_theta]),
+                           (f.i_key, [*f.legend_i.values(), f.legend_none_i, f.legend_bounds])):
         assert len({id(r.data_source) for r in stand_ins}) == 1
         assert len({id(r.view) for r in stand_ins}) == len(stand_ins)
         assert stand_ins[0].data_source.data["x0"][0] != stand_ins[0].data_source.data["x0"][0]  # NaN
     for r in [*f.r_theta.values(), *f.r_i.values()]:
         assert r.nonselection_glyph == "auto"
+    # the legends and their stand-ins in their own figures: a plot's repaint draws neither
+    for fig, key, legend in ((f.theta, f.theta_key, f.theta_legend), (f.dev, f.i_key, f.i_legend)):
+        assert not fig.legend and list(key.legend) == [legend]
+        assert {id(r) for item in legend.items for r in item.renderers} <= {id(r) for r in key.renderers}
+        assert not {id(r) for r in key.renderers} & {id(r) for r in fig.renderers}
 
 
 def test_the_six_axes_share_their_stateless_models_and_keep_their_labels():
@@ -295,13 +307,13 @@ def test_pi_multiples_are_shown_beside_A_and_omega(ex):
 def test_projector_layout_puts_the_two_curve_plots_side_by_side(ex):
     ex.__panel__()
     top, bottom = ex.curves._rows
-    assert [p.object for p in top.objects] == [ex.figures.strain, ex.figures.theta]
+    assert [_plot(p) for p in top.objects] == [ex.figures.strain, ex.figures.theta]
     ex.state.layout = "presentation"
-    assert [p.object for p in top.objects] == [ex.figures.theta, ex.figures.dev] and bottom.objects == []
-    assert ex.figures.theta.height == 470 and not ex.curves.show_controls.value
+    assert [_plot(p) for p in top.objects] == [ex.figures.theta, ex.figures.dev] and bottom.objects == []
+    assert ex.figures.theta.height == 410 and not ex.curves.show_controls.value
     assert ex.figures.theta.xaxis[0].axis_label_text_font_size == "16px"
     ex.state.layout = "full"
-    assert [p.object for p in top.objects] == [ex.figures.strain, ex.figures.theta]
+    assert [_plot(p) for p in top.objects] == [ex.figures.strain, ex.figures.theta]
     assert ex.figures.theta.height == 380 and ex.curves.show_controls.value
 
 
@@ -314,8 +326,8 @@ def test_phone_and_tablet_layouts_are_one_column_with_a_drawer(ex):
         assert outer.objects == [main] and side in main.objects  # the sidebar in the one column
         assert main.objects.index(side) == main.objects.index(ex.curves._presets) + 1
         top, bottom = ex.curves._rows
-        assert [p.object for p in top.objects] == [ex.figures.theta]
-        assert [p.object for p in bottom.objects] == [ex.figures.dev]
+        assert [_plot(p) for p in top.objects] == [ex.figures.theta]
+        assert [_plot(p) for p in bottom.objects] == [ex.figures.dev]
         # the drawer folded: phi, h and theta0 shown, every other control hidden
         shown = [o for o in side.objects if o.visible]
         assert shown == [w["phi"], w["h"], w["theta0"]] and not ex.curves.show_controls.value
@@ -324,7 +336,7 @@ def test_phone_and_tablet_layouts_are_one_column_with_a_drawer(ex):
         ex.curves.show_controls.value = True  # the drawer opened
         assert all(o.visible for o in side.objects if o is not ex.controls.more_area)
         ex.curves.show_controls.value = False
-    assert ex.figures.theta.height == 470  # the tablet's plots as the projector's
+    assert ex.figures.theta.height == 410  # the tablet's plots as the projector's
     ex.state.layout = "phone"
     assert ex.figures.theta.height == 390 and ex.figures.theta_legend.ncols == 1  # a phone held sideways
     ex.state.layout = "full"

@@ -343,7 +343,7 @@ def test_a_legend_click_hides_and_shows_the_curve(page, server):
     open_page(page, server)
     visible = "(name) => Bokeh.documents[0].get_model_by_name(name).visible"
     for plot in ("theta", "i"):
-        item = page.locator(f".rpam-plot-{plot}").first.get_by_text("Double-shearing (Spencer)", exact=True).first
+        item = page.locator(f".rpam-key-{plot}").first.get_by_text("Double-shearing (Spencer)", exact=True).first
         name = f"curve-{plot}-double-shearing"
         assert page.evaluate(visible, name) is True
         item.click()

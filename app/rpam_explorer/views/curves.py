@@ -272,7 +272,8 @@ class CurvesView(Steps):
         self._title = panes.HTML('<h1 style="font-size: 1.5em">RPAM explorer — Jiang &amp; Harris, '
                                  'double-shearing type models</h1>', margin=(0, 10), sizing_mode="stretch_width")
         self._panes = {name: panes.Figure(fig, sizing_mode="stretch_width")
-                       for name, fig in (("strain", f.strain), ("theta", f.theta), ("dev", f.dev))}
+                       for name, fig in (("strain", f.strain), ("theta", f.with_key("theta")),
+                                         ("dev", f.with_key("dev")))}
         self._rows = (pn.Row(sizing_mode="stretch_width"), pn.Row(sizing_mode="stretch_width"))
         self.show_controls = pn.widgets.Toggle(**label("Controls"), value=True, width=90,
                                                css_classes=["rpam-show-controls"])

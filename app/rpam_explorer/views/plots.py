@@ -13,7 +13,7 @@ import numpy as np
 from bokeh.core.properties import value
 from bokeh.models import (AllIndices, AllLabels, BasicTicker, BasicTickFormatter, ColumnDataSource, CustomJS,
                           Grid, HoverTool, Legend, LegendItem, Line, LinearAxis, LinearScale, MultiLine,
-                          Patches, Range1d, Scatter, Span, Title, UnionRenderers, VStrip)
+                          Column, Patches, Range1d, Scatter, Span, Title, UnionRenderers, VStrip)
 from bokeh.plotting import figure
 
 import rpam
@@ -63,7 +63,7 @@ def family_text(name, value):
 X_AXES = {"t": "t [s]", "theta_D": "θ_D [°]"}
 #: Sizes of the figures: the default layout, and the projector's (1280×720, larger type).
 NORMAL = {"height": 380, "title": "13px", "label": "13px", "ticks": "11px", "legend": "11px"}
-PRESENT = {"height": 470, "title": "17px", "label": "16px", "ticks": "14px", "legend": "14px"}
+PRESENT = {"height": 410, "title": "17px", "label": "16px", "ticks": "14px", "legend": "14px"}
 PHONE = {"height": 390, "title": "15px", "label": "14px", "ticks": "14px", "legend": "14px", "ncols": 1}
 NO_NOTE = "\u00a0"  # the text of the plots' note line when there is no note
 
@@ -266,6 +266,20 @@ def stand_in_source(**kw):
     return ColumnDataSource({"xs": [[]], "ys": [[]], "x0": [float("nan")], "x1": [float("nan")]}, **kw)
 
 
+def key_figure(name):
+    """A figure that holds only a legend (added "below" its frame of 1 px, no axis, no
+    tool), to be placed under the plot whose renderers the legend's stand-ins stand for.
+
+    In its own figure a legend is drawn when its items change, not with every new curve:
+    BokehJS lays out and measures a legend each time its plot is painted (Bokeh 3.7+ draws
+    legends in HTML: a style sheet replaced and the page's layout read, twice per change),
+    and a slider step repaints both plots (benchmarks/latency.py --cpu-throttle 4)."""
+    return figure(name=name, sizing_mode="stretch_width", frame_height=1, min_border=0,
+                  toolbar_location=None, tools="", x_axis_type=None, y_axis_type=None,
+                  x_range=Range1d(0, 1), y_range=Range1d(0, 1), outline_line_color=None,
+                  title=None, margin=(0, 0, 6, 0), css_classes=[f"rpam-{name}"])
+
+
 def legend_stand_in(fig, real, source, colour=None):
     """A renderer of ``fig`` drawn only in a legend, standing in for ``real``.
 
@@ -427,18 +441,22 @@ class Figures(Steps):
         self.i_legend = Legend(items=[LegendItem(label="±φ/2 (free-rotating bounds)", renderers=[rb])],
                                click_policy="hide", ncols=2, margin=4, padding=4,
                                label_text_font_size="11px", border_line_alpha=0, glyph_width=30)
-        self.theta.add_layout(self.theta_legend, "below")
-        self.dev.add_layout(self.i_legend, "below")
+        # each legend in a figure of its own under its plot (key_figure), with its stand-ins
+        self.theta_key, self.i_key = keys = key_figure("key-theta"), key_figure("key-i")
+        keys[1].x_range, keys[1].y_range = keys[0].x_range, keys[0].y_range  # nothing to show
+        for key in keys:
+            key.x_scale = key.y_scale = self._scale
+        self.theta_key.add_layout(self.theta_legend, "below")
+        self.i_key.add_layout(self.i_legend, "below")
         self._rb = rb
         # legend stand-ins (see legend_stand_in): one per plotted renderer, made once
-        st = {fig: stand_in_source(selection_policy=self._policy) for fig in (self.theta, self.dev)}
-        self.legend_theta = {m: legend_stand_in(self.theta, self.r_theta[m], st[self.theta], COLOURS[m])
-                             for m in MODEL_ORDER}
-        self.legend_i = {m: legend_stand_in(self.dev, self.r_i[m], st[self.dev], COLOURS[m])
-                         for m in MODEL_ORDER}
-        self.legend_none_theta = legend_stand_in(self.theta, self.r_none_theta, st[self.theta])
-        self.legend_none_i = legend_stand_in(self.dev, self.r_none_i, st[self.dev])
-        self.legend_bounds = legend_stand_in(self.dev, rb, st[self.dev], "#888888")
+        st = {fig: stand_in_source(selection_policy=self._policy) for fig in keys}
+        tk, ik = keys
+        self.legend_theta = {m: legend_stand_in(tk, self.r_theta[m], st[tk], COLOURS[m]) for m in MODEL_ORDER}
+        self.legend_i = {m: legend_stand_in(ik, self.r_i[m], st[ik], COLOURS[m]) for m in MODEL_ORDER}
+        self.legend_none_theta = legend_stand_in(tk, self.r_none_theta, st[tk])
+        self.legend_none_i = legend_stand_in(ik, self.r_none_i, st[ik])
+        self.legend_bounds = legend_stand_in(ik, rb, st[ik], "#888888")
         self.i_legend.items[0].renderers = [self.legend_bounds]
         link_legend_clicks(self.theta_legend, [(self.legend_theta[m], self.r_theta[m]) for m in MODEL_ORDER]
                            + [(self.legend_none_theta, self.r_none_theta)])
@@ -484,7 +502,7 @@ class Figures(Steps):
         legend_stand_in; the filter holds no state, and each view would otherwise make one
         of its own: 31 Bokeh models of a session's ~370)."""
         self._all_indices = shared = AllIndices()
-        for fig in (self.strain, self.theta, self.dev):
+        for fig in (self.strain, self.theta, self.dev, self.theta_key, self.i_key):
             for r in fig.renderers:
                 r.view.filter = shared  # set before it is read: no default filter is made
 
@@ -550,6 +568,12 @@ class Figures(Steps):
         # a new meaning of the i plot's x: its old zoom means nothing there
         self._fit_ranges(new_x=self._signatures.get("x_axis", x_axis) != x_axis)
         self._signatures["x_axis"] = x_axis
+
+    def with_key(self, name):
+        """The θ_T–θ_D (``"theta"``) or i (``"dev"``) plot with its legend's figure under it
+        (key_figure), one Bokeh column."""
+        fig, key = (self.theta, self.theta_key) if name == "theta" else (self.dev, self.i_key)
+        return Column(children=[fig, key], sizing_mode="stretch_width", spacing=0)
 
     def watch_zoom(self):
         """Follow the user's pan and zoom of the θ_T–θ_D and i plots (ranges.ZoomWatch: new

@@ -24,8 +24,8 @@ PAD = 0.05
 #: A range is kept while the padded data spans at least this share of it.
 FILL = 0.6
 #: A range's ends are rounded out to a step of about its span over this (1, 2, 2.5 or 5
-#: times a power of ten): the ends of a tick, without a tenth of the plot left empty.
-STEPS = 10
+#: times a power of ten): round ends, with at most a twentieth of the plot left empty.
+STEPS = 20
 
 
 def extent(arrays):
@@ -70,14 +70,12 @@ def nice_range(lo, hi):
 
 def sticky_range(lo, hi, current=None):
     """The range to show data from ``lo`` to ``hi``: ``current`` (start, end) while it still
-    holds the padded data and the padded data spans at least :data:`FILL` of it, else
-    :func:`nice_range`."""
+    holds the data and the data spans at least :data:`FILL` of it, else :func:`nice_range`
+    (whose padding is then the room the data can move in before the range changes)."""
     if current is not None:
         start, end = current
         if start is not None and end is not None and end > start:
-            span = max(hi - lo, 0.0)
-            p_lo, p_hi = lo - PAD * span, hi + PAD * span
-            if start <= p_lo and p_hi <= end and (p_hi - p_lo) >= FILL * (end - start):
+            if start <= lo and hi <= end and (hi - lo) >= FILL * (end - start):
                 return float(start), float(end)
     return nice_range(lo, hi)
 
