@@ -431,7 +431,11 @@ def test_answers_from_40_concurrent_sessions_arrive_once_each(backend, capsys):
         for sid, got in zip(ids, results):
             assert len(got) == 2 and got[0].startswith("Not yet: 1 deg too high") and got[1].startswith("Right"), (sid, got)
         st = answers_db.Store(settings)
-        rows = st.answers()
+        deadline = time.monotonic() + 60  # the server writes in its writer thread, after the feedback
+        while len(rows := st.answers()) < 80 and time.monotonic() < deadline:
+            time.sleep(0.1)
+        time.sleep(0.5)
+        rows = st.answers()  # and no more come: once each
         st.close()
         stored = sorted((r.student_id, r.answer, r.right) for r in rows)
         assert stored == sorted((sid, a, k == 1) for sid in ids for k, a in enumerate(want[sid]))

@@ -192,3 +192,60 @@ def test_enter_in_the_box_checks_the_answer(off):
     view.answer.value = "3"
     view.answer.param.trigger("enter_pressed")
     assert view.attempts == 1 and "Not yet" in view.result.object
+
+
+class _SlowStore:
+    """A store whose writes wait until the test lets them go (``release``), or fail."""
+
+    def __init__(self, fail=False):
+        import threading
+
+        self.go, self.started, self.rows, self.fail = threading.Event(), threading.Event(), [], fail
+
+    def record(self, *row, at=None):
+        self.started.set()
+        assert self.go.wait(30), "the test never released the write"
+        if self.fail:
+            raise OSError("connection refused (the database is down)")
+        self.rows.append(row)
+        return at
+
+    def record_later(self, *row):
+        return answers_db._writer().submit(self.record, *row)
+
+
+def test_a_served_answer_is_stored_in_the_writer_thread_not_on_the_loop(off):
+    """The feedback comes back while the database still holds the write: a slow or
+    unreachable database never holds the server's loop (every session's changes run there)."""
+    v = rpam.get_exercise("lock-phi").variant("s11")
+    store = _SlowStore()
+    view = ExerciseView(v, config=answers_db.Settings(enabled=True), store=store, background=True)
+    shown = view.submit(f"{v.answer:.4f}")
+    assert "Right" in shown and not store.rows  # answered; the write not done yet
+    assert store.started.wait(30)
+    store.go.set()
+    answers_db._writer().submit(lambda: None).result(30)  # the queue behind it drained
+    assert store.rows == [("s11", "lock-phi", v.seed, f"{v.answer:.4f}", True)]
+    assert view.result.object == shown  # nothing to add
+
+
+def test_an_answer_the_database_refuses_is_said_in_its_feedback(off, caplog):
+    from rpam_explorer.views.exercise import UNRECORDED
+
+    v = rpam.get_exercise("lock-phi").variant("s12")
+    store = _SlowStore(fail=True)
+    view = ExerciseView(v, config=answers_db.Settings(enabled=True), store=store, background=True)
+    shown = view.submit("1")
+    assert UNRECORDED not in shown
+    store.go.set()
+    answers_db._writer().submit(lambda: None).result(30)
+    assert view.result.object.startswith(shown) and UNRECORDED in view.result.object
+    assert "was not recorded: OSError" in caplog.text
+    # a later answer's feedback is not touched by an earlier write that failed
+    store2 = _SlowStore(fail=True)
+    view2 = ExerciseView(v, config=answers_db.Settings(enabled=True), store=store2, background=True)
+    view2.submit("1")
+    later = view2.submit(f"{v.answer:.4f}")
+    store2.go.set()
+    answers_db._writer().submit(lambda: None).result(30)
+    assert view2.result.object.startswith(later) and view2.result.object.count("rpam-exercise-unrecorded") == 1

@@ -25,11 +25,16 @@ The schema is made when the server starts and migrated by version (the schema_ve
 servers starting together migrate once. An answer reaches SQL only as a bound parameter.
 
 The one thing shared by the sessions of a process is the :class:`Store` and its pool of
-connections (thread-safe: a connection is used by one caller at a time).
+connections (thread-safe: a connection is used by one caller at a time). A served session
+stores an answer through :meth:`Store.record_later`, in the process's one writer thread, so
+that a slow or unreachable database (PostgreSQL's connect timeout is 10 s) never holds the
+server's event loop, where every session's changes run; answers are written in the order
+they came.
 """
 
 from __future__ import annotations
 
+import concurrent.futures
 import contextlib
 import datetime as _dt
 import os
@@ -351,15 +356,21 @@ class Store:
                 applied.append(v)
         return applied
 
-    def record(self, student_id, exercise, seed, answer, right):
-        """Store one answer (every value a bound parameter); returns its row's time."""
-        at = _now()
+    def record(self, student_id, exercise, seed, answer, right, at=None):
+        """Store one answer (every value a bound parameter), answered at ``at`` (ISO 8601
+        UTC; default now); returns its row's time."""
+        at = at or _now()
         with self._pool.connection() as conn:
             conn.cursor().execute(
                 self._sql("INSERT INTO answers (student_id, exercise, seed, answer, is_right, at) "
                           "VALUES (?, ?, ?, ?, ?, ?)"),
                 (str(student_id), str(exercise), str(seed), str(answer), 1 if right else 0, at))
         return at
+
+    def record_later(self, student_id, exercise, seed, answer, right):
+        """:meth:`record` in the process's writer thread (:func:`_writer`), with the time of
+        now: a Future of its row's time (or of its exception)."""
+        return _writer().submit(self.record, student_id, exercise, seed, answer, right, _now())
 
     def answers(self, exercise=None):
         """The stored answers (of one exercise, or all), in the order they came."""
@@ -376,6 +387,21 @@ class Store:
 
     def close(self):
         self._pool.close()
+
+
+# --- the process's writer ----------------------------------------------------------------------------
+_WRITER = {}  # pid -> the ThreadPoolExecutor of that process (a fork has no parent's threads)
+
+
+def _writer():
+    """The process's one writer thread (made when first needed, again in a forked child)."""
+    pid = os.getpid()
+    with _LOCK:
+        ex = _WRITER.get(pid)
+        if ex is None:
+            _WRITER.clear()
+            ex = _WRITER[pid] = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="rpam-answers")
+        return ex
 
 
 # --- the process's store -----------------------------------------------------------------------------

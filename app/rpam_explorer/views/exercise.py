@@ -21,6 +21,7 @@ import logging
 from urllib.parse import urlencode
 
 import panel as pn
+from panel.io.state import set_curdoc
 
 import rpam
 
@@ -30,6 +31,8 @@ from ..query import _text as _link_text
 from ..serving import answers as answers_db
 
 log = logging.getLogger(__name__)
+#: Said after the feedback when an answer could not be stored for the teacher.
+UNRECORDED = "(Your answer could not be recorded for the teacher: tell them.)"
 
 #: The link's keys this view reads (query.read never sees them).
 LINK_KEYS = ("exercise", "student")
@@ -85,10 +88,13 @@ class ExerciseView:
     """One session's exercise: the question, the answer box, the feedback (or, for a bad
     link, one line saying what is wrong with it)."""
 
-    def __init__(self, variant=None, *, error=None, config=None, store=None):
+    def __init__(self, variant=None, *, error=None, config=None, store=None, background=None):
         """``config``/``store``: the answers' Settings and Store (default: the process's,
-        serving/answers.current)."""
+        serving/answers.current). ``background``: store an answer in the process's writer
+        thread (answers.Store.record_later) and not on the caller's; default: in a served
+        session (the server's event loop runs every session's changes)."""
         self.variant, self.error = variant, error
+        self._background = background
         self.attempts = 0
         self.feedback = None  # the last rpam Feedback
         self._config, self._store = config, store
@@ -188,22 +194,64 @@ class ExerciseView:
         self.attempts += 1
         fb = v.check(text, attempt=self.attempts)
         self.feedback = fb
-        note = ""
+        note, future = "", None
         if store is not None:
-            try:
-                store.record(v.student_id, v.exercise, v.seed, text, fb.right)
-            except Exception as err:
-                log.error("exercise %s: the answer of %s was not recorded: %s: %s", v.exercise,
-                          v.student_id, type(err).__name__, err)
-                note = " (Your answer could not be recorded for the teacher: tell them.)"
+            if self._in_background():
+                future = store.record_later(v.student_id, v.exercise, v.seed, text, fb.right)
+            else:
+                try:
+                    store.record(v.student_id, v.exercise, v.seed, text, fb.right)
+                except Exception as err:
+                    self._not_recorded(err)
+                    note = " " + UNRECORDED
         parts = [html.escape(fb.message + note)]
         if config.show_answer and not fb.right:
             shown = fb.expected if isinstance(fb.expected, str) else f"{fb.expected:.4g}"
             parts.append("rpam's value: " + html.escape(str(shown))
                          + ("" if v.unit in ("", "-") else f" {html.escape(v.unit)}"))
         hints = "" if fb.right else "".join(f"<li>{html.escape(h)}</li>" for h in fb.hints)
-        return self._show(" ".join(parts), "ok" if fb.right else "bad",
-                          hints=f'<ul class="rpam-exercise-hints">{hints}</ul>' if hints else "")
+        shown = self._show(" ".join(parts), "ok" if fb.right else "bad",
+                           hints=f'<ul class="rpam-exercise-hints">{hints}</ul>' if hints else "")
+        if future is not None:
+            self._when_written(future, shown)
+        return shown
+
+    def _in_background(self):
+        if self._background is not None:
+            return self._background
+        doc = pn.state.curdoc
+        return doc is not None and getattr(doc, "session_context", None) is not None
+
+    def _not_recorded(self, err):
+        v = self.variant
+        log.error("exercise %s: the answer of %s was not recorded: %s: %s", v.exercise,
+                  v.student_id, type(err).__name__, err)
+
+    def _when_written(self, future, shown):
+        """When the writer thread has stored the answer whose feedback is ``shown``: if that
+        failed, the feedback says so (set on the session's own loop), unless a later answer's
+        feedback has replaced it."""
+        doc = pn.state.curdoc
+
+        def tell():
+            if self.result.object == shown:
+                self.result.object = shown + f'<p class="rpam-exercise-unrecorded">{html.escape(UNRECORDED)}</p>'
+
+        def done(f):
+            err = f.exception()
+            if err is None:
+                return
+            self._not_recorded(err)
+            if doc is not None and getattr(doc, "session_context", None) is not None:
+                def in_doc():
+                    with set_curdoc(doc):
+                        tell()
+
+                doc.add_next_tick_callback(in_doc)  # thread-safe: runs on the session's loop
+            else:
+                tell()
+
+        future.add_done_callback(done)
 
     def _show(self, message_html, kind, hints=""):
         color = "#1b7a3a" if kind == "ok" else "#a4262c"
