@@ -249,3 +249,15 @@ def test_an_answer_the_database_refuses_is_said_in_its_feedback(off, caplog):
     store2.go.set()
     answers_db._writer().submit(lambda: None).result(30)
     assert view2.result.object.startswith(later) and view2.result.object.count("rpam-exercise-unrecorded") == 1
+
+
+def test_the_writer_runs_in_order_and_never_keeps_a_process_alive():
+    w = answers_db._writer()
+    assert w._thread.daemon and w._thread.is_alive()
+    got = []
+    futures = [w.submit(got.append, k) for k in range(50)]
+    boom = w.submit(lambda: 1 / 0)
+    w.drain(30)
+    assert got == list(range(50)) and all(f.done() for f in futures)
+    assert isinstance(boom.exception(), ZeroDivisionError)
+    assert w.submit(lambda: "still running").result(30) == "still running"  # after a failure too

@@ -34,6 +34,7 @@ they came.
 
 from __future__ import annotations
 
+import atexit
 import concurrent.futures
 import contextlib
 import datetime as _dt
@@ -390,18 +391,57 @@ class Store:
 
 
 # --- the process's writer ----------------------------------------------------------------------------
-_WRITER = {}  # pid -> the ThreadPoolExecutor of that process (a fork has no parent's threads)
+#: How long the process, as it exits, waits for the answers still to be written [s].
+EXIT_WAIT_S = 5.0
+
+
+class _Writer:
+    """One daemon thread running the calls given to :meth:`submit`, in order, each a Future.
+    Daemon, so that a database that does not answer cannot keep a stopping server alive (a
+    pool's worker threads are joined at exit, each queued write then waiting out its connect
+    timeout); as the process exits it waits up to :data:`EXIT_WAIT_S` for the queue."""
+
+    def __init__(self):
+        self._queue = queue.SimpleQueue()
+        self._thread = threading.Thread(target=self._run, name="rpam-answers", daemon=True)
+        self._thread.start()
+
+    def submit(self, fn, *args):
+        future = concurrent.futures.Future()
+        self._queue.put((future, fn, args))
+        return future
+
+    def _run(self):
+        while True:
+            future, fn, args = self._queue.get()
+            if not future.set_running_or_notify_cancel():
+                continue
+            try:
+                future.set_result(fn(*args))
+            except BaseException as err:  # handed to whoever waits on the future
+                future.set_exception(err)
+
+    def drain(self, timeout=EXIT_WAIT_S):
+        """Wait until what was submitted before this call has run (at most ``timeout`` s)."""
+        try:
+            self.submit(lambda: None).result(timeout)
+        except concurrent.futures.TimeoutError:
+            pass
+
+
+_WRITER = {}  # pid -> the _Writer of that process (a forked child has none of its parent's threads)
 
 
 def _writer():
     """The process's one writer thread (made when first needed, again in a forked child)."""
     pid = os.getpid()
     with _LOCK:
-        ex = _WRITER.get(pid)
-        if ex is None:
+        w = _WRITER.get(pid)
+        if w is None:
             _WRITER.clear()
-            ex = _WRITER[pid] = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="rpam-answers")
-        return ex
+            w = _WRITER[pid] = _Writer()
+            atexit.register(w.drain)
+        return w
 
 
 # --- the process's store -----------------------------------------------------------------------------
