@@ -553,6 +553,15 @@ def _wsclient():
     return mod
 
 
+async def _opened(wsclient, server):
+    """A protocol session on ``server`` (a served.start_server), as a page opens it: GET the
+    page, open its websocket and pull the document. Returns (session, document)."""
+    session = wsclient.Session(server.url, timeout=30.0)
+    status, _, body = raw_get(server.port, "/", timeout=120)
+    assert status == 200
+    return session, await session.connect(body.decode())
+
+
 async def _until_quiet(s, quiet_s):
     """Every message session ``s`` receives until none comes for ``quiet_s`` seconds:
     [(header, content)]."""
@@ -610,10 +619,7 @@ def test_a_sessions_readouts_come_with_its_document_not_after_it(server):
     wsclient = _wsclient()
 
     async def run():
-        s = wsclient.Session(server.url, timeout=30.0)
-        status, _, body = raw_get(server.port, "/", timeout=120)
-        assert status == 200
-        doc = await s.connect(body.decode())
+        s, doc = await _opened(wsclient, server)
         try:
             later = [e for header, content in await _until_quiet(s, 0.8) if header["msgtype"] == "PATCH-DOC"
                      for e in json.loads(content)["events"]]

@@ -26,6 +26,7 @@ from panel.io.state import set_curdoc
 import rpam
 
 from ..compat_versions import button_color, label
+from ..patches.workarounds import served
 from ..query import _show
 from ..query import _text as _link_text
 from ..serving import answers as answers_db
@@ -217,10 +218,7 @@ class ExerciseView:
         return shown
 
     def _in_background(self):
-        if self._background is not None:
-            return self._background
-        doc = pn.state.curdoc
-        return doc is not None and getattr(doc, "session_context", None) is not None
+        return served() if self._background is None else self._background
 
     def _not_recorded(self, err):
         v = self.variant
@@ -231,7 +229,7 @@ class ExerciseView:
         """When the writer thread has stored the answer whose feedback is ``shown``: if that
         failed, the feedback says so (set on the session's own loop), unless a later answer's
         feedback has replaced it."""
-        doc = pn.state.curdoc
+        doc = pn.state.curdoc if served() else None
 
         def tell():
             if self.result.object == shown:
@@ -242,7 +240,7 @@ class ExerciseView:
             if err is None:
                 return
             self._not_recorded(err)
-            if doc is not None and getattr(doc, "session_context", None) is not None:
+            if doc is not None:
                 def in_doc():
                     with set_curdoc(doc):
                         tell()

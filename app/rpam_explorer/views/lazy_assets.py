@@ -32,6 +32,7 @@ import panel as pn
 import param
 
 from ..patches import panes
+from ..patches.workarounds import served  # a session of a Bokeh server: its static route is ours
 
 #: How long the page waits for FilePond's files before it gives up [s].
 TIMEOUT_S = 30
@@ -64,12 +65,6 @@ def filepond_files(previews=()):
         return out
 
     return local(FileDropper.__javascript__), local(FileDropper.__css__)
-
-
-def served():
-    """True in a session of a Bokeh server (the page's static route is this server's)."""
-    doc = pn.state.curdoc
-    return doc is not None and getattr(doc, "session_context", None) is not None
 
 
 class FilePondLoader(pn.custom.JSComponent):

@@ -214,17 +214,14 @@ def test_with_patches_off_a_session_builds_with_panels_own_panes_and_figures(fre
 def test_a_served_session_with_patches_off_gets_its_document_and_the_log_says_so():
     """``RPAM_PATCHES=off python -m app.serve``: a page's session is built with stock Panel and
     Bokeh, its document holds the solved curves, and the log has the one line."""
-    from ..test_serve import _run_in_thread, _wsclient, raw_get, served
+    from ..test_serve import _opened, _run_in_thread, _wsclient, served
 
     s = served.start_server(env={"RPAM_PATCHES": "off"})
     try:
         wsclient = _wsclient()
 
         async def run():
-            session = wsclient.Session(s.url, timeout=30.0)
-            status, _, body = raw_get(s.port, "/", timeout=120)
-            assert status == 200
-            doc = await session.connect(body.decode())
+            session, doc = await _opened(wsclient, s)
             await session.close()
             return doc
 
