@@ -130,11 +130,68 @@ def test_both_static_routes_get_bokehs_handler_with_the_headers():
     from bokeh.server.urls import toplevel_patterns
 
     bokeh = {p[0]: p for p in toplevel_patterns}
-    got = static.patterns()
+    icon, *got = static.patterns()
+    assert icon[0] == static.ICON_ROUTE and re.fullmatch(icon[0], static.ICON_PATH)
     assert [p[0] for p in got] == list(static.STATIC_ROUTES)
     for route, handler, *rest in got:
         assert issubclass(handler, bokeh[route][1]) and issubclass(handler, static.CacheHeaders)
         assert [id(x) for x in rest] == [id(x) for x in bokeh[route][2:]]  # the same folders' dict
+
+
+def test_the_icon_is_one_32_px_png_in_an_ico_that_decodes_to_the_drawn_pixels():
+    """favicon.py round trip: the ICO's one entry points at a PNG whose header and inflated
+    rows are the image pixels() draws (ring and dot, anti-aliased; transparent around)."""
+    import struct
+    import zlib
+
+    from rpam_explorer.serving import favicon
+
+    data = favicon.ICO
+    assert len(data) < 1000  # Panel's: 15,406 bytes
+    assert struct.unpack("<HHH", data[:6]) == (0, 1, 1)
+    w, h, _, _, planes, bits, size, offset = struct.unpack("<BBBBHHII", data[6:22])
+    assert (w, h, planes, bits, offset, offset + size) == (32, 32, 1, 32, 22, len(data))
+    image = data[offset:]
+    assert image[:8] == b"\x89PNG\r\n\x1a\n"
+    chunks, at = {}, 8
+    while at < len(image):
+        (n,) = struct.unpack(">I", image[at:at + 4])
+        kind, body = image[at + 4:at + 8], image[at + 8:at + 8 + n]
+        (crc,) = struct.unpack(">I", image[at + 8 + n:at + 12 + n])
+        assert crc == zlib.crc32(kind + body) & 0xFFFFFFFF, kind
+        chunks[kind] = body
+        at += 12 + n
+    assert struct.unpack(">IIBBBBB", chunks[b"IHDR"]) == (32, 32, 8, 6, 0, 0, 0)
+    raw = zlib.decompress(chunks[b"IDAT"])
+    rows = [raw[k * 129:(k + 1) * 129] for k in range(32)]
+    assert all(r[0] == 0 for r in rows)  # no filter
+    drawn = favicon.pixels()
+    assert [[tuple(r[1 + 4 * i:5 + 4 * i]) for i in range(32)] for r in rows] == drawn
+    assert drawn[0][0] == drawn[16][16] == (0, 0, 0, 0)  # a corner and the centre: clear
+    assert drawn[27][16][:3] == favicon.RING_RGB and drawn[27][16][3] == 255  # the ring's bottom
+    assert drawn[5][16][:3] == favicon.DOT_RGB and drawn[5][16][3] == 255  # the dot over it
+    assert favicon.ICO == favicon.ico(favicon.png(favicon.pixels()))  # the same bytes each time
+
+
+@pytest.mark.server
+def test_the_page_links_the_explorers_icon_with_its_hash_kept_a_year(server):
+    """Panel's page linked ./favicon.ico, which Bokeh sends with no Cache-Control and no ETag
+    (15 kB fetched twice a visit); the served page links the explorer's (static.py)."""
+    from rpam_explorer.serving import favicon
+
+    _, _, page = get(server.port, "/")
+    links = re.findall(rb'<link rel="icon" href="([^"]+)"', page)
+    assert links == [f"./rpam/favicon.ico?v={favicon.VERSION}".encode()], links
+    status, head, body = get(server.port, links[0].decode()[1:])  # ./rpam/...: from the root
+    assert status == 200 and body == favicon.ICO
+    assert head.get("content-type") == "image/x-icon"
+    assert head.get("cache-control") == "public, max-age=31536000, immutable"
+    # without its hash, or with an old one: the same icon, revalidated (ETag, 304)
+    for path in ("/rpam/favicon.ico", "/rpam/favicon.ico?v=0123456789abcdef"):
+        status, head, body = get(server.port, path)
+        assert status == 200 and body == favicon.ICO and head.get("cache-control") == "no-cache", path
+        status, again, body = get(server.port, path, {"If-None-Match": head["etag"]})
+        assert status == 304 and body == b"", path
 
 
 def get(port, path, headers=None):

@@ -375,8 +375,9 @@ def test_no_file_is_served_beyond_the_apps_assets(server, path):
 def test_the_assets_the_page_asks_for_are_served(server):
     status, _, page = raw_get(server.port, "/")
     assert status == 200
-    refs = sorted(set(re.findall(rb'(?:src|href)="\.?/?((?:static/|favicon)[^"?]*)', page)))
+    refs = sorted(set(re.findall(rb'(?:src|href)="\.?/?((?:static/|rpam/|favicon)[^"?]*)', page)))
     assert b"static/js/bokeh.min.js" in refs and b"static/extensions/panel/panel.min.js" in refs
+    assert b"rpam/favicon.ico" in refs  # the explorer's icon (serving/static.py)
     for ref in refs:
         status, _, body = raw_get(server.port, "/" + ref.decode())
         assert status == 200 and len(body) > 0, ref

@@ -346,7 +346,8 @@ def serve_command():
 
             kwargs["extra_patterns"] = list(kwargs.get("extra_patterns") or []) + \
                 teacher.patterns(answers.start())
-            # the static files' Cache-Control: a year for a versioned URL, else no-cache (static.py)
+            # the static files' Cache-Control: a year for a versioned URL, else no-cache; the
+            # page's icon, the explorer's own (static.py, favicon.py)
             kwargs["extra_patterns"] += static.patterns()
             return kwargs
 

@@ -27,6 +27,15 @@ Panel also serves at ``/`` (``--index app``; Bokeh puts each application's route
 ``extra_patterns``), so it keeps tornado's ``max-age=315360000``: the page asks for it
 with its content hash only, so that is safe, only not ``immutable``. The ``/static/``
 route here serves what that one does not (nothing, with ``--index``).
+
+The page's icon is the explorer's own (favicon.py), at :data:`ICON_PATH` with its content
+hash (:func:`icon_url`), kept like the versioned files. Panel's page links ``./favicon.ico``,
+which Bokeh answers (before any of ``extra_patterns``) with no Cache-Control, after
+``flush()`` (so with no ETag either): the browser fetched its 15 kB twice on every visit.
+A served session names this route instead in its document's ``template_variables`` (Bokeh's
+public dict of the page template's variables; Panel's page reads ``app_favicon`` from it),
+where the route is there (:data:`routed`: set when :func:`patterns` is handed to a server
+of this process).
 """
 
 from __future__ import annotations
@@ -37,6 +46,11 @@ YEAR_S = 365 * 24 * 3600
 VERSIONED = f"public, max-age={YEAR_S}, immutable"
 #: Cache-Control of a file asked for without one.
 UNVERSIONED = "no-cache"
+#: The path of the page's icon (one of its own: Bokeh's /favicon.ico comes first), and its route.
+ICON_PATH = "/rpam/favicon.ico"
+ICON_ROUTE = r"/rpam/favicon\.ico"
+#: Whether this process's server has the icon's route (patterns() was called for it).
+routed = [False]
 #: Bokeh's static routes, as ``bokeh.server.urls.toplevel_patterns`` names them.
 STATIC_ROUTES = (r"/static/extensions/(.*)", r"/static/(.*)")
 
@@ -56,15 +70,51 @@ class CacheHeaders:
         self.set_header("Cache-Control", VERSIONED if self.versioned() else UNVERSIONED)
 
 
+def icon_url(rel_path=""):
+    """The icon's URL for a page ``rel_path`` away from the server's root (Panel's
+    ``pn.state.rel_path``: "" for the page at the root), with its content hash."""
+    from .favicon import VERSION
+
+    return f"{rel_path or '.'}{ICON_PATH}?v={VERSION}"
+
+
+def icon_handler():
+    """A tornado handler that answers with favicon.ICO: :data:`VERSIONED` when asked for
+    with its hash, else :data:`UNVERSIONED` (tornado adds the ETag, and answers 304 to a
+    browser that has it)."""
+    from tornado.web import RequestHandler
+
+    from .favicon import ICO, VERSION
+
+    class IconHandler(RequestHandler):
+        def _icon_headers(self):
+            self.set_header("Content-Type", "image/x-icon")
+            current = self.get_query_argument("v", "") == VERSION
+            self.set_header("Cache-Control", VERSIONED if current else UNVERSIONED)
+
+        def get(self):
+            self._icon_headers()
+            self.write(ICO)
+
+        def head(self):
+            self._icon_headers()
+            self.set_header("Content-Length", str(len(ICO)))
+
+    IconHandler.__module__ = __name__
+    return IconHandler
+
+
 def patterns():
-    """Bokeh's static routes, each with its handler class subclassed with
-    :class:`CacheHeaders` and its own arguments (the same dict of extension folders, which
-    Bokeh fills as extensions register), for the server's ``extra_patterns``. A route this
-    Bokeh does not have is left out (its files then have tornado's headers)."""
+    """The icon's route (:func:`icon_handler`), and Bokeh's static routes, each with its
+    handler class subclassed with :class:`CacheHeaders` and its own arguments (the same dict
+    of extension folders, which Bokeh fills as extensions register), for the server's
+    ``extra_patterns``. A static route this Bokeh does not have is left out (its files then
+    have tornado's headers)."""
     from bokeh.server.urls import toplevel_patterns
     from tornado.web import StaticFileHandler
 
-    out = []
+    routed[0] = True
+    out = [(ICON_ROUTE, icon_handler())]
     for route, handler, *rest in toplevel_patterns:
         if route in STATIC_ROUTES and issubclass(handler, StaticFileHandler):
             cached = type(f"Cached{handler.__name__}", (CacheHeaders, handler), {"__module__": __name__})
