@@ -13,6 +13,10 @@ the new data having arrived *and* the next animation frame (the repaint): for th
 the title text; for the explorer, the θ_T–θ_D and i sources of every model shown (the strain
 path does not depend on φ, so the strain plot gets no new data). Prints p50/p95 of each and
 the ratios to the floors (targets: p50 <= 1.5x (a), p95 <= 2x (a), p50 <= 4x (b)).
+``--skip-patch NAME [--rounds 4]`` measures only the explorer, with every patch in use
+against ``RPAM_PATCHES_SKIP=NAME``, in alternating rounds (a fresh page each), and prints
+each one's p50/p95, its main-thread task time per change and the ratios: a browser-side
+patch's measured worth (rpam_explorer/patches).
 ``--cpu-throttle N`` slows each page's CPU N times (Chromium's CDP
 ``Emulation.setCPUThrottlingRate``, a phone: issue 32's target with 4 is p50 <= 100 ms,
 p95 <= 150 ms for the explorer); the floors are throttled alike.
@@ -135,9 +139,9 @@ def start_bare(tmp, nodelay):
     return proc, url
 
 
-def start_explorer():
+def start_explorer(extra_env=None):
     port = free_port()
-    env = dict(os.environ, RPAM_PORT=str(port))
+    env = dict(os.environ, RPAM_PORT=str(port), **(extra_env or {}))
     proc = subprocess.Popen([sys.executable, "-m", "app.serve"], cwd=ROOT, env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     wait_http(f"http://127.0.0.1:{port}/liveness", proc)
@@ -155,18 +159,65 @@ def stop(procs):
             p.wait(5)
 
 
-def measure(browser, url, slider, watch, values, ready, cpu_throttle=1.0, viewport=None):
+def measure(browser, url, slider, watch, values, ready, cpu_throttle=1.0, viewport=None, tasks=None, warmup=0):
+    """The times of ``values`` set one after another (after ``warmup`` of them). With a list
+    ``tasks``, the page's main-thread task time per measured change [ms] is appended to it
+    (CDP ``Performance.getMetrics`` TaskDuration, throttled time as the page lived it)."""
     page = browser.new_page(viewport=viewport or {"width": 1500, "height": 1100})
     try:
+        cdp = page.context.new_cdp_session(page)
         if cpu_throttle and cpu_throttle != 1:
-            cdp = page.context.new_cdp_session(page)
             cdp.send("Emulation.setCPUThrottlingRate", {"rate": float(cpu_throttle)})
+        cdp.send("Performance.enable")
         page.goto(url)
         page.wait_for_function(ready, timeout=120000)
         page.wait_for_timeout(1000)
-        return page.evaluate(DRIVE, [slider, watch, values])
+        if warmup:
+            page.evaluate(DRIVE, [slider, watch, values[:warmup]])
+        before = _task_s(cdp)
+        out = page.evaluate(DRIVE, [slider, watch, values[warmup:]])
+        if tasks is not None and out:
+            tasks.append((_task_s(cdp) - before) / len(out) * 1000)
+        return out
     finally:
         page.close()
+
+
+def _task_s(cdp):
+    return next(m["value"] for m in cdp.send("Performance.getMetrics")["metrics"] if m["name"] == "TaskDuration")
+
+
+def compare_patch(browser, name, rounds, values, warmup, watch, ready, cpu_throttle):
+    """The explorer with every patch in use against RPAM_PATCHES_SKIP=name, in ``rounds``
+    alternating rounds (a fresh page each): prints p50/p95 over all the rounds' changes and
+    the median main-thread task time per change, and the ratio."""
+    procs = []
+    try:
+        servers = []
+        for label, env in (("all patches in use", {}), (f"RPAM_PATCHES_SKIP={name}", {"RPAM_PATCHES_SKIP": name})):
+            proc, url = start_explorer(env)
+            procs.append(proc)
+            servers.append((label, url))
+        times = {label: [] for label, _ in servers}
+        tasks = {label: [] for label, _ in servers}
+        for r in range(rounds):
+            for label, url in (servers if r % 2 == 0 else servers[::-1]):
+                times[label] += measure(browser, url, {"start": 0.5, "end": 90}, watch, values, ready,
+                                        cpu_throttle, tasks=tasks[label], warmup=warmup)
+    finally:
+        stop(procs)
+    print(f"slider -> new data repainted, the explorer with and without the {name} patch: "
+          f"{rounds} alternating rounds of {len(values) - warmup} changes (after {warmup} warm-up"
+          + (f", CPU throttled {cpu_throttle:g}x" if cpu_throttle != 1 else "") + "), ms")
+    rows = {}
+    for label, _ in servers:
+        p50, p95 = stats(times[label])
+        task = statistics.median(tasks[label])
+        rows[label] = (p50, p95, task)
+        print(f"  {label:40s} p50 {p50:7.1f}   p95 {p95:7.1f}   main-thread tasks {task:6.1f} per change")
+    (on, off) = (rows[label] for label, _ in servers)
+    print(f"  with / without the patch: p50 {on[0] / off[0]:.2f}, p95 {on[1] / off[1]:.2f}, tasks {on[2] / off[2]:.2f}")
+    return 0
 
 
 def _shown(source, query):
@@ -192,6 +243,9 @@ def main(argv=None):
     ap.add_argument("--only-explorer", action="store_true", help="skip the floors (quick checks)")
     ap.add_argument("--cpu-throttle", type=float, default=1.0,
                     help="slow the pages' CPU N times (CDP Emulation.setCPUThrottlingRate; default 1: none)")
+    ap.add_argument("--skip-patch", metavar="NAME",
+                    help="measure only the explorer, with every patch against RPAM_PATCHES_SKIP=NAME, alternating")
+    ap.add_argument("--rounds", type=int, default=4, help="alternating rounds of --skip-patch (default 4)")
     args = ap.parse_args(argv)
     from playwright.sync_api import sync_playwright
 
@@ -200,6 +254,23 @@ def main(argv=None):
     explorer_watch = [[f"{plot}-{m}", "data"] for plot in ("theta", "i")
                       for m in ("double-shearing", "revised-double-shearing", "cosserat",
                                 "free-rotating")] + [["i-bounds", "data"]]
+    explorer_ready = ("() => window.Bokeh && Bokeh.documents.length && "
+                      "Bokeh.documents[0].get_model_by_name('theta-double-shearing').data.ys.length > 0")
+    if args.skip_patch:
+        sys.path.insert(0, str(ROOT / "app"))
+        from rpam_explorer import patches
+
+        if args.skip_patch not in patches.BY_NAME:
+            print(f"--skip-patch = {args.skip_patch!r}: no such patch; the patches are {', '.join(patches.BY_NAME)}",
+                  file=sys.stderr)
+            return 2
+        with sync_playwright() as pw:
+            browser = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+            try:
+                return compare_patch(browser, args.skip_patch, args.rounds, values, args.warmup,
+                                     explorer_watch, explorer_ready, args.cpu_throttle)
+            finally:
+                browser.close()
     procs = []
     results = {}
     with tempfile.TemporaryDirectory() as tmp, sync_playwright() as pw:
@@ -216,11 +287,9 @@ def main(argv=None):
                                        args.cpu_throttle)[args.warmup:]
             proc, url = start_explorer()
             procs.append(proc)
-            ready = ("() => window.Bokeh && Bokeh.documents.length && "
-                     "Bokeh.documents[0].get_model_by_name('theta-double-shearing').data.ys.length > 0")
             results["explorer (python -m app.serve)"] = measure(
                 browser, url + args.query, {"start": 0.5, "end": 90},
-                [w for w in explorer_watch if _shown(w[0], args.query)], values, ready,
+                [w for w in explorer_watch if _shown(w[0], args.query)], values, explorer_ready,
                 args.cpu_throttle)[args.warmup:]
         finally:
             browser.close()

@@ -255,7 +255,9 @@ MEASURED = {
     "in_parts": (-0.058, "latency: a session built in steps of ~15 ms between the other sessions' changes"),
     "offline": (-0.112, "correctness: CDN stylesheets (no network in a lecture room) for sessions opened together"),
     "notebook": (0.012, "correctness: CDN stylesheets in a notebook with inline resources"),
-    "browser": (0.018, "latency: the browser rewriting unchanged style sheets on every repaint"),
+    "browser": (0.018, "latency: the browser rewriting unchanged style sheets on every repaint (a slider "
+                       "change with / without it, 4x CPU throttle: p50 0.82-0.94, main-thread tasks 0.89-1.03; "
+                       "unthrottled p50 0.94, tasks 0.93; benchmarks/latency.py --skip-patch browser, 2026-12-24)"),
     "drop_links": (0.008, "correctness: the link registry keeping each closed session alive (memory)"),
     "no_debounce": (-0.044, "latency: Panel's 50 ms debounce of every browser change"),
     "one_message": (-0.014, "latency: a change's messages queued behind the websocket's write lock"),
