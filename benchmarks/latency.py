@@ -101,6 +101,10 @@ DRIVE = """async ([sliderSel, watch, values]) => {""" + SETUP + """
 }"""
 
 
+#: The explorer's φ slider, found by its range (SETUP).
+EXPLORER_SLIDER = {"start": 0.5, "end": 90}
+
+
 def free_port():
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -202,7 +206,7 @@ def compare_patch(browser, name, rounds, values, warmup, watch, ready, cpu_throt
         tasks = {label: [] for label, _ in servers}
         for r in range(rounds):
             for label, url in (servers if r % 2 == 0 else servers[::-1]):
-                times[label] += measure(browser, url, {"start": 0.5, "end": 90}, watch, values, ready,
+                times[label] += measure(browser, url, EXPLORER_SLIDER, watch, values, ready,
                                         cpu_throttle, tasks=tasks[label], warmup=warmup)
     finally:
         stop(procs)
@@ -288,7 +292,7 @@ def main(argv=None):
             proc, url = start_explorer()
             procs.append(proc)
             results["explorer (python -m app.serve)"] = measure(
-                browser, url + args.query, {"start": 0.5, "end": 90},
+                browser, url + args.query, EXPLORER_SLIDER,
                 [w for w in explorer_watch if _shown(w[0], args.query)], values, explorer_ready,
                 args.cpu_throttle)[args.warmup:]
         finally:

@@ -189,7 +189,7 @@ async def one_session(browser, url, seconds, think, seed, errors, ready, go):
         finally:
             ready()
         await go.wait()
-        return await page.evaluate(LOOP, [{"start": 0.5, "end": 90}, WATCH, seconds, think, seed])
+        return await page.evaluate(LOOP, [latency.EXPLORER_SLIDER, WATCH, seconds, think, seed])
     except Exception as exc:  # a session that could not even run counts as an error
         errors.append(f"session {seed}: {type(exc).__name__}: {exc}")
         return []

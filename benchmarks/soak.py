@@ -74,7 +74,7 @@ async def one(browser, url, seed, errors):
     try:
         await page.goto(url, timeout=120_000)
         await page.wait_for_function(load.READY, timeout=120_000)
-        await page.evaluate(load.LOOP, [{"start": 0.5, "end": 90}, load.WATCH, 0.001, 0.0, seed])
+        await page.evaluate(load.LOOP, [load.latency.EXPLORER_SLIDER, load.WATCH, 0.001, 0.0, seed])
     except Exception as exc:
         errors.append(f"session {seed}: {type(exc).__name__}: {exc}")
     finally:

@@ -25,7 +25,7 @@ from . import compat, faults, query
 from .patches import browser
 from .patches.notebook import ExplorerTabs
 from .patches.workarounds import drop_links, served
-from .serving import gcpolicy, static
+from .serving import gcpolicy
 from .serving.turns import servable_in_parts
 from .state import (CURSOR_STEPS, DEFAULT_VALUES, INPUTS, RESET, VIEW_SETTINGS, SessionState,
                     control_of, explore_kwargs, models_of)
@@ -115,8 +115,6 @@ class Explorer(Steps, pn.viewable.Viewer):
             pn.state.onload(self._on_page_up)  # the link in the address bar, once the page is up
             pn.state.onload(gcpolicy.session_started)
             browser.install(pn.state.curdoc)
-            if static.routed[0]:  # the page's icon from the explorer's route, held by the browser
-                pn.state.curdoc.template_variables["app_favicon"] = static.icon_url(pn.state.rel_path)
             a11y.install(pn.state.curdoc, self._accessible_names())
             # and at once: when a class opens the page together, many sessions are built
             # before the first page is up, and each automatic collection of the oldest

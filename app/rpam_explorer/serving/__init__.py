@@ -189,19 +189,21 @@ def process_hooks():
 def _session_setup():
     """What a session needs before its Explorer: the process's patches (installed once), the
     line that says which are in use (once per process), the loop's handler of closed sockets
-    and the stylesheets pinned to this server (each where its patch is in use), and Panel's
-    settings."""
+    and the stylesheets pinned to this server (each where its patch is in use), the page's
+    icon (static.py), and Panel's settings."""
     import panel as pn
 
     from .. import patches
     from ..patches.closed import quiet_closed_connections
     from ..patches.offline import pin_local_resources
+    from .static import link_icon
 
     process_hooks()  # once per process; later calls return at once
     patches.report()  # one line per process, in the server's log (set up by now)
     if patches.active("closed"):
         quiet_closed_connections()  # on this loop (idempotent)
     pin_local_resources()  # stylesheets from this server even when sessions open at once
+    link_icon(pn.state.curdoc)  # the explorer's icon, kept by the browser, where it is routed
     # not "filedropper": FilePond is brought into a page when an upload is first shown
     # (views/lazy_assets.py), not sent with every page; and not Panel's signatures of every
     # Panel class for IDEs' completion, remade on each call (4.5 of its 5.4 ms a session)

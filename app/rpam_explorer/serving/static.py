@@ -78,6 +78,15 @@ def icon_url(rel_path=""):
     return f"{rel_path or '.'}{ICON_PATH}?v={VERSION}"
 
 
+def link_icon(doc):
+    """Name the explorer's icon (:func:`icon_url`) as the page's in ``doc``'s template
+    variables, where this process's server routes it; Panel's otherwise."""
+    import panel as pn
+
+    if routed[0] and doc is not None:
+        doc.template_variables["app_favicon"] = icon_url(pn.state.rel_path)
+
+
 def icon_handler():
     """A tornado handler that answers with favicon.ICO: :data:`VERSIONED` when asked for
     with its hash, else :data:`UNVERSIONED` (tornado adds the ETag, and answers 304 to a
@@ -87,18 +96,11 @@ def icon_handler():
     from .favicon import ICO, VERSION
 
     class IconHandler(RequestHandler):
-        def _icon_headers(self):
+        def get(self):
             self.set_header("Content-Type", "image/x-icon")
             current = self.get_query_argument("v", "") == VERSION
             self.set_header("Cache-Control", VERSIONED if current else UNVERSIONED)
-
-        def get(self):
-            self._icon_headers()
             self.write(ICO)
-
-        def head(self):
-            self._icon_headers()
-            self.set_header("Content-Length", str(len(ICO)))
 
     IconHandler.__module__ = __name__
     return IconHandler
