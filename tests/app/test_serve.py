@@ -313,6 +313,22 @@ def test_served_app_answers_page_and_liveness(server):
 
 
 @pytest.mark.server
+def test_the_layout_is_chosen_before_the_page_loads_a_script(server):
+    """views/a11y.py's PAGE_TEMPLATE: the script that opens a phone's link again with its
+    layout comes after the viewport and before the first script the page loads, so that the
+    replaced page runs none of BokehJS or Panel."""
+    status, _, body = raw_get(server.port, "/", timeout=120)
+    assert status == 200
+    html = body.decode()
+    head = html[:html.index("</head>")]
+    choose = head.index('location.replace(location.pathname + (q ? q + "&" : "?") + "layout="')
+    assert head.index('<meta name="viewport" content="width=device-width, initial-scale=1">') < choose
+    first_src = re.search(r"<script[^>]*\bsrc=", head)
+    assert first_src and choose < first_src.start(), head[:2000]
+    assert head.count("<title>") == 1 and head.count('rel="icon"') == 1  # Panel's head kept
+
+
+@pytest.mark.server
 @pytest.mark.skipif(not GLIBC_LINUX or "PYTHONMALLOC" in os.environ,
                     reason="glibc Linux, with PYTHONMALLOC not set by whoever runs the tests")
 def test_the_served_command_runs_with_glibcs_malloc_in_its_own_process(server):

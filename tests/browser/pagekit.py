@@ -23,14 +23,30 @@ DATA = """(name) => {
 
 
 class Watch:
-    """Every request of a page, to check that nothing leaves the server or fails."""
+    """Every request of a page, to check that nothing leaves the server or fails.
+
+    A request the browser aborted because its document was replaced (a link that names no
+    layout, opened on a phone, is opened again with one: views/a11y.py's PAGE_TEMPLATE) did
+    not fail: it is kept in ``superseded``, not in ``failed``."""
 
     def __init__(self, page, server):
         self.server, self.requests, self.failed, self.errors = server, [], [], []
-        page.on("request", lambda r: self.requests.append(r.url))
-        page.on("requestfailed", lambda r: self.failed.append((r.url, r.failure)))
+        self.superseded, self._page, self._document, self._issued = [], page, 0, {}
+        page.on("request", self._request)
+        page.on("requestfailed", self._request_failed)
         page.on("response", lambda r: r.status >= 400 and self.failed.append((r.url, r.status)))
         page.on("pageerror", lambda e: self.errors.append(str(e)))
+
+    def _request(self, r):
+        self.requests.append(r.url)
+        if r.is_navigation_request() and r.frame is self._page.main_frame:
+            self._document += 1  # what the page asked for until now was its former document's
+        self._issued[id(r)] = (r, self._document)
+
+    def _request_failed(self, r):
+        _, document = self._issued.get(id(r), (r, self._document))
+        gone = document < self._document and r.failure == "net::ERR_ABORTED"
+        (self.superseded if gone else self.failed).append((r.url, r.failure))
 
     def external(self):
         local = (f"http://127.0.0.1:{self.server.port}", f"ws://127.0.0.1:{self.server.port}",

@@ -64,6 +64,10 @@ def test_phone_and_tablet_fit_their_width_and_show_the_plot(browser, server, siz
         assert page.evaluate(SIZES)[0] <= width
         page.screenshot(path=str(artifacts / f"explorer-{VIEWPORTS[size]}-{width}x{height}.png"))
         assert not watch.errors and not watch.failed
+        # the page the link opened first was replaced before it ran a script: it had asked for
+        # nothing but the scripts of its head (no style sheet, no compiled module, no websocket)
+        assert all(u.split("?")[0].endswith(".js") and "/static/" in u for u, _ in watch.superseded), \
+            watch.superseded
     finally:
         ctx.close()
 

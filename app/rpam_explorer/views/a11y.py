@@ -19,7 +19,7 @@ and, where an element has no name of its own:
 
 When the link names no layout, a viewport at most :data:`PHONE_MAX` px wide opens the page
 again in the phone layout and one narrower than :data:`TABLET_BELOW` px in the tablet's
-(:data:`PAGE_TEMPLATE`: before anything is loaded, so no session is built twice).
+(:data:`PAGE_TEMPLATE`: before any of the page's scripts runs, so no session is built twice).
 
 Nothing here computes: every text it places was made by the server (the labels) or by rpam
 (the text alternatives, rpam.describe_plots).
@@ -190,12 +190,14 @@ observe(document.body);
 
 #: The page's template: Panel's own (``base``) with the viewport a phone needs, so that it
 #: lays the page out at its own width instead of a desktop's 980 px shown shrunk.
-#: Its script, run before anything else is loaded: a link that names no layout, opened in a
-#: viewport at most PHONE_MAX px wide, is opened again with ``layout=phone`` (narrower than
-#: TABLET_BELOW px: ``layout=tablet``), so that the session is built in that layout at once
-#: (the page itself holds no session: --reuse-sessions, serving/__init__.py) and its link
-#: records it.
-PAGE_TEMPLATE = """{%% block postamble %%}<meta name="viewport" content="width=device-width, initial-scale=1">
+#: Its script, in the head's ``preamble`` before the page's scripts (Panel's ``postamble``
+#: comes after them, which let the replaced page run BokehJS and Panel first): a link that
+#: names no layout, opened in a viewport at most PHONE_MAX px wide, is opened again with
+#: ``layout=phone`` (narrower than TABLET_BELOW px: ``layout=tablet``), so that the session is
+#: built in that layout at once (the page itself holds no session: --reuse-sessions,
+#: serving/__init__.py) and its link records it. The replaced page's script requests, already
+#: started by the browser's preload scanner, are aborted by the new page.
+PAGE_TEMPLATE = """{%% block preamble %%}{{ super() }}<meta name="viewport" content="width=device-width, initial-scale=1">
 <script>(function () {
   var q = location.search;
   if (/[?&]layout=/.test(q)) return;
