@@ -2,7 +2,7 @@
 plots are on screen on a throttled phone, for the explorer and a bare Bokeh page.
 
     python benchmarks/page_weight.py [--runs 2] [--cpu-throttle 4] [--down-mbit 9] [--latency-ms 60]
-                                     [--only-explorer] [--list]
+                                     [--phone] [--only-explorer] [--list]
 
 Serves, each on a free port and in the same run: (a) a bare Bokeh server page (a slider and a
 figure, stock ``bokeh serve``: the floor) and (b) the explorer as the README starts it
@@ -19,6 +19,11 @@ measured through the Chrome DevTools Protocol:
                 time from the navigation's start to the first animation frame after every
                 plot has been drawn (each figure's view finished; for the explorer, with
                 the θ_T-θ_D curves' data in).
+Every visit is in a 1500×1100 viewport, the explorer's full layout; with ``--phone`` in a
+phone's (390×844, touch, device scale 2), opened from the link a student is given (no
+``layout=``), so that the explorer opens it again in its phone layout: the time then runs
+from the first page's request (CDP ``Network.requestWillBeSent`` wallTime) to the frame,
+and the bytes are those of both pages.
 Prints each figure (median and range over ``--runs``, alternating the two pages) and the
 explorer's against the bare page's (issue 32's targets: first visit <= 1.0 MB, second
 <= 0.2 MB, throttled <= 3 s). ``--list`` prints the first visit's responses, largest
@@ -28,10 +33,12 @@ first, with their Content-Encoding and Cache-Control. Never run by the test suit
 from __future__ import annotations
 
 import argparse
+import functools
 import importlib.util
 import statistics
 import sys
 import tempfile
+import urllib.request
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -65,17 +72,40 @@ EXPLORER_EXTRA = "const m = doc.get_model_by_name('theta-double-shearing'); retu
 BARE_EXTRA = "return !!doc.get_model_by_name('bench-slider');"
 
 
-class Recorder:
-    """The HTTP responses and websocket frames of one page, from its CDP session."""
+@functools.lru_cache(maxsize=None)
+def body_bytes(url):
+    """The bytes of the body the server sends for ``url`` to a browser that accepts what
+    Chromium accepts (gzip, deflate, br, zstd), as sent."""
+    req = urllib.request.Request(url, headers={"Accept-Encoding": "gzip, deflate, br, zstd"})
+    with urllib.request.urlopen(req, timeout=30) as r:
+        return len(r.read())
 
-    def __init__(self, cdp):
-        self.cdp = cdp
+
+class Recorder:
+    """The HTTP responses and websocket frames of one page, from its CDP session.
+
+    A request of a page that was replaced (the phone's first page) goes on in the browser's
+    network service out of this page's sight (its events end with the page) and its response
+    reaches the new page from the cache: in a visit that began with an empty cache
+    (``fresh``), such a response, asked for by an earlier request that never finished here,
+    is counted by the bytes this server sends for it (:func:`body_bytes`: the body as
+    compressed for Chromium)."""
+
+    def __init__(self, cdp, fresh=False):
+        self.cdp, self.fresh = cdp, fresh
         self.responses = {}  # requestId -> dict(url, encoding, cache, status, bytes)
-        self.ws_bytes = 0
+        self.ws_bytes, self.started = 0, None  # started: the first request's wall time [s]
+        self.sent = {}  # requestId -> url
+        cdp.on("Network.requestWillBeSent", self._sent)
         cdp.on("Network.responseReceived", self._response)
         cdp.on("Network.loadingFinished", self._finished)
         cdp.on("Network.webSocketFrameReceived", self._frame)
         cdp.send("Network.enable")
+
+    def _sent(self, ev):
+        self.sent[ev["requestId"]] = ev["request"]["url"]
+        if self.started is None and ev.get("type") == "Document":
+            self.started = ev["wallTime"]
 
     def _response(self, ev):
         r = ev["response"]
@@ -88,13 +118,17 @@ class Recorder:
     def _finished(self, ev):
         rec = self.responses.setdefault(ev["requestId"], dict(url="?", status=0, encoding="", cache="",
                                                               cached=False, bytes=0))
-        rec["bytes"] = ev.get("encodedDataLength", 0)
+        rec["bytes"], rec["finished"] = ev.get("encodedDataLength", 0), True
 
     def _frame(self, ev):
         self.ws_bytes += len(ev["response"].get("payloadData", ""))
 
     def total(self):
-        return sum(r["bytes"] for r in self.responses.values())
+        unseen = {url for rid, url in self.sent.items()
+                  if rid not in self.responses or "finished" not in self.responses[rid]}
+        carried = {r["url"]: body_bytes(r["url"]) for r in self.responses.values()
+                   if self.fresh and r["cached"] and r["url"] in unseen and not r["bytes"]}
+        return sum(r["bytes"] for r in self.responses.values()) + sum(carried.values())
 
 
 def _quiet(page, recorder, quiet_ms=1000, limit_ms=30000):
@@ -109,11 +143,12 @@ def _quiet(page, recorder, quiet_ms=1000, limit_ms=30000):
         waited += quiet_ms
 
 
-def visit(context, url, extra, throttle=None):
-    """One page load in ``context``: (recorder, seconds from navigation to the plots drawn)."""
+def visit(context, url, extra, throttle=None, fresh=True):
+    """One page load in ``context`` (``fresh``: its cache is empty): (recorder, seconds from
+    the first request to the plots drawn)."""
     page = context.new_page()
     cdp = context.new_cdp_session(page)
-    rec = Recorder(cdp)
+    rec = Recorder(cdp, fresh)
     if throttle:
         cpu, down, up, lat = throttle
         cdp.send("Network.emulateNetworkConditions", {
@@ -123,21 +158,27 @@ def visit(context, url, extra, throttle=None):
     try:
         page.goto(url, wait_until="commit", timeout=120000)
         page.wait_for_function(DRAWN, arg=extra, polling="raf", timeout=180000)
-        seconds = page.evaluate("() => new Promise((r) => requestAnimationFrame(() => r(performance.now() / 1000)))")
+        seconds = page.evaluate("() => new Promise((r) => requestAnimationFrame("
+                                "() => r((performance.timeOrigin + performance.now()) / 1000)))") - rec.started
         _quiet(page, rec)
         return rec, seconds
     finally:
         page.close()
 
 
-def measure(browser, url, extra, throttle):
-    ctx = browser.new_context(viewport={"width": 1500, "height": 1100})
+#: The browser contexts of the visits: a desktop's (the explorer's full layout) and a phone's.
+DESKTOP = dict(viewport={"width": 1500, "height": 1100})
+PHONE = dict(viewport={"width": 390, "height": 844}, has_touch=True, is_mobile=True, device_scale_factor=2)
+
+
+def measure(browser, url, extra, throttle, device=DESKTOP):
+    ctx = browser.new_context(**device)
     try:
         first, _ = visit(ctx, url, extra)
-        second, _ = visit(ctx, url, extra)
+        second, _ = visit(ctx, url, extra, fresh=False)
     finally:
         ctx.close()
-    ctx = browser.new_context(viewport={"width": 1500, "height": 1100})
+    ctx = browser.new_context(**device)
     try:
         _, seconds = visit(ctx, url, extra, throttle)
     finally:
@@ -158,6 +199,8 @@ def main(argv=None):
     ap.add_argument("--down-mbit", type=float, default=9.0, help="download of the throttled visit, Mbit/s (9)")
     ap.add_argument("--up-mbit", type=float, default=1.5, help="upload of the throttled visit, Mbit/s (1.5)")
     ap.add_argument("--latency-ms", type=float, default=60.0, help="latency of the throttled visit, ms (60)")
+    ap.add_argument("--phone", action="store_true",
+                    help="every visit in a phone's viewport (390x844, touch), from the link without layout=")
     ap.add_argument("--only-explorer", action="store_true", help="skip the bare page")
     ap.add_argument("--list", action="store_true", help="list the explorer's first-visit responses")
     args = ap.parse_args(argv)
@@ -179,13 +222,13 @@ def main(argv=None):
             pages.append(("explorer", url, EXPLORER_EXTRA))
             for _ in range(args.runs):
                 for key, url, extra in pages:
-                    results[key].append(measure(browser, url, extra, throttle))
+                    results[key].append(measure(browser, url, extra, throttle, PHONE if args.phone else DESKTOP))
         finally:
             browser.close()
             latency.stop(procs)
 
-    print(f"page weight, {args.runs} run(s) each, median (range); throttled: CPU {args.cpu_throttle:g}x, "
-          f"{args.down_mbit:g}/{args.up_mbit:g} Mbit/s, {args.latency_ms:g} ms")
+    print(f"page weight, {args.runs} run(s) each, median (range), {'a phone (390x844)' if args.phone else 'a desktop (1500x1100)'}; "
+          f"throttled: CPU {args.cpu_throttle:g}x, {args.down_mbit:g}/{args.up_mbit:g} Mbit/s, {args.latency_ms:g} ms")
     for key, label in (("bare", "bare Bokeh page (floor)"), ("explorer", "explorer (python -m app.serve)")):
         rs = results[key]
         if not rs:
