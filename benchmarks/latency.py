@@ -1,6 +1,6 @@
 """Slider -> new data in the page: the explorer against two bare Bokeh-server floors.
 
-    python benchmarks/latency.py [--changes 30] [--warmup 5] [--cpu-throttle 4]
+    python benchmarks/latency.py [--changes 30] [--warmup 5] [--cpu-throttle 4] [--phone]
 
 Serves, each on a free port and in the same run:
   (a) a bare Bokeh server page whose slider changes only a figure title, stock;
@@ -20,6 +20,8 @@ patch's measured worth (rpam_explorer/patches).
 ``--cpu-throttle N`` slows each page's CPU N times (Chromium's CDP
 ``Emulation.setCPUThrottlingRate``, a phone: issue 32's target with 4 is p50 <= 100 ms,
 p95 <= 150 ms for the explorer); the floors are throttled alike.
+``--phone`` drives every page in a phone's viewport (390×844, touch, device scale 2), the
+explorer in its phone layout (``layout=phone``); without it, a 1500×1100 desktop's.
 Never run by the test suite.
 """
 
@@ -163,11 +165,17 @@ def stop(procs):
             p.wait(5)
 
 
-def measure(browser, url, slider, watch, values, ready, cpu_throttle=1.0, viewport=None, tasks=None, warmup=0):
+#: A phone's page (``--phone``): its viewport, touch and pixel ratio.
+PHONE = dict(viewport={"width": 390, "height": 844}, has_touch=True, is_mobile=True, device_scale_factor=2)
+
+
+def measure(browser, url, slider, watch, values, ready, cpu_throttle=1.0, viewport=None, tasks=None, warmup=0,
+            device=None):
     """The times of ``values`` set one after another (after ``warmup`` of them). With a list
     ``tasks``, the page's main-thread task time per measured change [ms] is appended to it
-    (CDP ``Performance.getMetrics`` TaskDuration, throttled time as the page lived it)."""
-    page = browser.new_page(viewport=viewport or {"width": 1500, "height": 1100})
+    (CDP ``Performance.getMetrics`` TaskDuration, throttled time as the page lived it).
+    ``device``: the page's context options (:data:`PHONE`); else a desktop's ``viewport``."""
+    page = browser.new_page(**(device or {"viewport": viewport or {"width": 1500, "height": 1100}}))
     try:
         cdp = page.context.new_cdp_session(page)
         if cpu_throttle and cpu_throttle != 1:
@@ -191,7 +199,7 @@ def _task_s(cdp):
     return next(m["value"] for m in cdp.send("Performance.getMetrics")["metrics"] if m["name"] == "TaskDuration")
 
 
-def compare_patch(browser, name, rounds, values, warmup, watch, ready, cpu_throttle):
+def compare_patch(browser, name, rounds, values, warmup, watch, ready, cpu_throttle, device=None, query=""):
     """The explorer with every patch in use against RPAM_PATCHES_SKIP=name, in ``rounds``
     alternating rounds (a fresh page each): prints p50/p95 over all the rounds' changes and
     the median main-thread task time per change, and the ratio."""
@@ -206,8 +214,8 @@ def compare_patch(browser, name, rounds, values, warmup, watch, ready, cpu_throt
         tasks = {label: [] for label, _ in servers}
         for r in range(rounds):
             for label, url in (servers if r % 2 == 0 else servers[::-1]):
-                times[label] += measure(browser, url, EXPLORER_SLIDER, watch, values, ready,
-                                        cpu_throttle, tasks=tasks[label], warmup=warmup)
+                times[label] += measure(browser, url + query, EXPLORER_SLIDER, watch, values, ready,
+                                        cpu_throttle, tasks=tasks[label], warmup=warmup, device=device)
     finally:
         stop(procs)
     print(f"slider -> new data repainted, the explorer with and without the {name} patch: "
@@ -250,7 +258,12 @@ def main(argv=None):
     ap.add_argument("--skip-patch", metavar="NAME",
                     help="measure only the explorer, with every patch against RPAM_PATCHES_SKIP=NAME, alternating")
     ap.add_argument("--rounds", type=int, default=4, help="alternating rounds of --skip-patch (default 4)")
+    ap.add_argument("--phone", action="store_true",
+                    help="a phone's page (390x844, touch, device scale 2), the explorer in its phone layout")
     args = ap.parse_args(argv)
+    device = PHONE if args.phone else None
+    if args.phone:
+        args.query = (args.query + "&" if args.query else "?") + "layout=phone"
     from playwright.sync_api import sync_playwright
 
     n = args.warmup + args.changes
@@ -272,7 +285,7 @@ def main(argv=None):
             browser = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS)
             try:
                 return compare_patch(browser, args.skip_patch, args.rounds, values, args.warmup,
-                                     explorer_watch, explorer_ready, args.cpu_throttle)
+                                     explorer_watch, explorer_ready, args.cpu_throttle, device, args.query)
             finally:
                 browser.close()
     procs = []
@@ -288,20 +301,20 @@ def main(argv=None):
                 ready = "() => window.Bokeh && Bokeh.documents.length && Bokeh.documents[0].get_model_by_name('bench-slider')"
                 results[key] = measure(browser, url, {"name": "bench-slider"},
                                        [["bench-title", "text"]], values, ready,
-                                       args.cpu_throttle)[args.warmup:]
+                                       args.cpu_throttle, device=device)[args.warmup:]
             proc, url = start_explorer()
             procs.append(proc)
             results["explorer (python -m app.serve)"] = measure(
                 browser, url + args.query, EXPLORER_SLIDER,
                 [w for w in explorer_watch if _shown(w[0], args.query)], values, explorer_ready,
-                args.cpu_throttle)[args.warmup:]
+                args.cpu_throttle, device=device)[args.warmup:]
         finally:
             browser.close()
             stop(procs)
 
     throttle = f", CPU throttled {args.cpu_throttle:g}x" if args.cpu_throttle != 1 else ""
     print(f"slider -> new data repainted, {args.changes} back-to-back changes "
-          f"(after {args.warmup} warm-up{throttle}), ms")
+          f"(after {args.warmup} warm-up{throttle}), {'a phone (390x844)' if args.phone else 'a desktop (1500x1100)'}, ms")
     figures = {}
     for key, xs in results.items():
         lost = sum(1 for x in xs if x != x)
