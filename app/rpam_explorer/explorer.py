@@ -80,6 +80,12 @@ class Explorer(Steps, pn.viewable.Viewer):
             session_args = pn.state.session_args
         # ?exercise=NAME&student=ID: the student's variant, its settings under the link's own
         self.exercise, session_args = exercise_from_link(session_args)
+        # a link that names no layout, opened on a phone: built in the phone layout at once
+        # (its page opens itself again in another where its viewport says so: views/a11y.py)
+        if served() and "layout" not in (session_args or {}):
+            guess = a11y.layout_of_agent(pn.state.headers.get("User-Agent"))
+            if guess is not None:
+                self.state.layout = guess
         # a session that opens with the default settings is shown the process's solve of
         # them (_explore): its figures are copied already showing it (plots.Figures.copied)
         shown = _SHARED.get("defaults") if not session_args else None

@@ -328,6 +328,28 @@ def test_the_layout_is_chosen_before_the_page_loads_a_script(server):
     assert head.count("<title>") == 1 and head.count('rel="icon"') == 1  # Panel's head kept
 
 
+def test_a_phones_user_agent_builds_the_phone_layout_and_the_page_reads_the_same_text():
+    """views/a11y.py: the server builds a link without a layout in the phone layout where
+    the User-Agent says "Mobi" (as MDN advises), and the page's script looks for the same
+    text in navigator.userAgent, so that the two agree on what was built."""
+    from rpam_explorer.views import a11y
+
+    phones = ["Mozilla/5.0 (iPhone; CPU iPhone OS 18_1 like Mac OS X) AppleWebKit/605.1.15 (KHTML, like Gecko) "
+              "Version/18.1 Mobile/15E148 Safari/604.1",
+              "Mozilla/5.0 (Linux; Android 10; K) AppleWebKit/537.36 (KHTML, like Gecko) Chrome/131.0.0.0 "
+              "Mobile Safari/537.36",
+              "Mozilla/5.0 (Android 14; Mobile; rv:133.0) Gecko/133.0 Firefox/133.0"]
+    others = [None, "", "Mozilla/5.0 (X11; Linux x86_64) AppleWebKit/537.36 (KHTML, like Gecko) "
+              "HeadlessChrome/131.0.0.0 Safari/537.36",
+              # an iPad's Safari and an Android tablet's Chrome say no "Mobile": their viewport decides
+              "Mozilla/5.0 (Macintosh; Intel Mac OS X 10_15_7) AppleWebKit/605.1.15 (KHTML, like Gecko) "
+              "Version/18.1 Safari/605.1.15",
+              "Mozilla/5.0 (Linux; Android 10; K) AppleWebKit/537.36 (KHTML, like Gecko) Chrome/131.0.0.0 Safari/537.36"]
+    assert [a11y.layout_of_agent(ua) for ua in phones] == ["phone"] * 3
+    assert [a11y.layout_of_agent(ua) for ua in others] == [None] * 5
+    assert f'navigator.userAgent.indexOf("{a11y.MOBILE_AGENT}") >= 0 ? "phone" : "full"' in a11y.PAGE_TEMPLATE
+
+
 @pytest.mark.server
 @pytest.mark.skipif(not GLIBC_LINUX or "PYTHONMALLOC" in os.environ,
                     reason="glibc Linux, with PYTHONMALLOC not set by whoever runs the tests")

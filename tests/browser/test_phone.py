@@ -21,11 +21,22 @@ SIZES = """() => [document.documentElement.scrollWidth, window.innerWidth, windo
 VIEWPORTS = {(390, 844): "phone", (844, 390): "phone", (820, 1180): "tablet", (1180, 820): "tablet"}
 
 
-def touch_page(browser, server, width, height, query=""):
+#: Phones' User-Agents (Safari on an iPhone, Chrome on an Android phone): "Mobile" in each.
+IPHONE = ("Mozilla/5.0 (iPhone; CPU iPhone OS 18_1 like Mac OS X) AppleWebKit/605.1.15 "
+          "(KHTML, like Gecko) Version/18.1 Mobile/15E148 Safari/604.1")
+ANDROID = ("Mozilla/5.0 (Linux; Android 10; K) AppleWebKit/537.36 (KHTML, like Gecko) "
+           "Chrome/131.0.0.0 Mobile Safari/537.36")
+
+
+def touch_page(browser, server, width, height, query="", user_agent=None):
     ctx = browser.new_context(viewport={"width": width, "height": height}, has_touch=True,
-                              is_mobile=True, device_scale_factor=2, accept_downloads=True)
+                              is_mobile=True, device_scale_factor=2, accept_downloads=True,
+                              **({"user_agent": user_agent} if user_agent else {}))
     page = ctx.new_page()
     watch = Watch(page, server)
+    watch.documents = []
+    page.on("request", lambda r: r.is_navigation_request() and r.frame is page.main_frame
+            and watch.documents.append(r.url))
     page.goto(server.url + query)
     page.wait_for_function(READY, timeout=30000)
     page.wait_for_function("() => location.search.includes('layout=')", timeout=10000)
@@ -68,6 +79,43 @@ def test_phone_and_tablet_fit_their_width_and_show_the_plot(browser, server, siz
         # nothing but the scripts of its head (no style sheet, no compiled module, no websocket)
         assert all(u.split("?")[0].endswith(".js") and "/static/" in u for u, _ in watch.superseded), \
             watch.superseded
+    finally:
+        ctx.close()
+
+
+@pytest.mark.parametrize("agent", [IPHONE, ANDROID], ids=["iphone", "android"])
+def test_a_phones_link_is_opened_once_in_the_phone_layout(browser, server, agent):
+    """A phone's User-Agent: the session is built in the phone layout from the link that
+    names none, and the page is not opened a second time (views/a11y.py); its plots are
+    rpam's."""
+    ctx, page, watch = touch_page(browser, server, 390, 844, user_agent=agent)
+    try:
+        assert watch.documents == [server.url] and not watch.superseded
+        assert url_params(page)["layout"] == "phone"
+        sw, w, _, _ = page.evaluate(SIZES)
+        assert sw <= w == 390  # laid out as a phone, not the full layout shrunk
+        r = rpam.solve("double-shearing", phi=35.0, theta0=45.0, t_end=20.0)
+        x, y = drawn(r.theta_D, r.theta_T)
+        got = page.evaluate("""() => { const m = Bokeh.documents[0].get_model_by_name('theta-double-shearing');
+                                       return [Array.from(m.data.xs[0]), Array.from(m.data.ys[0])]; }""")
+        assert np.allclose(got[0], x) and np.allclose(got[1], y, atol=1e-9)
+        assert not watch.errors and not watch.failed
+    finally:
+        ctx.close()
+
+
+@pytest.mark.parametrize("size, layout", [((820, 1180), "tablet"), ((1500, 1000), "full")],
+                         ids=["tablet", "wide"])
+def test_a_phones_agent_in_another_viewport_opens_the_page_again_in_its_layout(browser, server, size, layout):
+    """A User-Agent that says "Mobile" where the viewport is a tablet's or wider (an old
+    iPad's Safari, a phone's browser asked for the desktop site): the session built in the
+    phone layout is not kept; the page opens itself again with the viewport's layout."""
+    ctx, page, watch = touch_page(browser, server, *size, user_agent=IPHONE)
+    try:
+        assert watch.documents == [server.url, server.url + "?layout=" + layout]
+        assert url_params(page)["layout"] == layout
+        assert page.evaluate(SIZES)[0] <= size[0]
+        assert not watch.errors and not watch.failed
     finally:
         ctx.close()
 

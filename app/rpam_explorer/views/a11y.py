@@ -17,9 +17,11 @@ and, where an element has no name of its own:
   narrow or the pointer coarse (a phone, a tablet) touch targets of at least 44×44 CSS px
   and text of at least 14 CSS px.
 
-When the link names no layout, a viewport at most :data:`PHONE_MAX` px wide opens the page
-again in the phone layout and one narrower than :data:`TABLET_BELOW` px in the tablet's
-(:data:`PAGE_TEMPLATE`: before any of the page's scripts runs, so no session is built twice).
+When the link names no layout, the session is built in the phone layout where the page's
+User-Agent says a phone (:func:`layout_of_agent`), else in the full one; a page whose
+viewport asks for another (at most :data:`PHONE_MAX` px wide: the phone's, narrower than
+:data:`TABLET_BELOW` px: the tablet's) opens itself again in it (:data:`PAGE_TEMPLATE`:
+before any of the page's scripts runs, so no session is built twice).
 
 Nothing here computes: every text it places was made by the server (the labels) or by rpam
 (the text alternatives, rpam.describe_plots).
@@ -188,24 +190,43 @@ observe(document.body);
 """
 
 
+#: What a browser's User-Agent holds on a phone (MDN's advice: "Mobi" anywhere in it; a
+#: phone's Chrome, Safari and Firefox all say "Mobile"): a session whose link names no layout
+#: is built in the phone layout at once (:func:`layout_of_agent`), and the page's script
+#: (:data:`PAGE_TEMPLATE`) reads the same text of the same string.
+MOBILE_AGENT = "Mobi"
+
+
+def layout_of_agent(user_agent):
+    """The layout a session whose link names no layout is built in, from its page's
+    ``User-Agent``: ``"phone"`` where it says :data:`MOBILE_AGENT`, else None (the
+    default). The page opens itself again in another layout where its viewport says so."""
+    return "phone" if MOBILE_AGENT in (user_agent or "") else None
+
+
 #: The page's template: Panel's own (``base``) with the viewport a phone needs, so that it
 #: lays the page out at its own width instead of a desktop's 980 px shown shrunk.
 #: Its script, in the head's ``preamble`` before the page's scripts (Panel's ``postamble``
-#: comes after them, which let the replaced page run BokehJS and Panel first): a link that
-#: names no layout, opened in a viewport at most PHONE_MAX px wide, is opened again with
-#: ``layout=phone`` (narrower than TABLET_BELOW px: ``layout=tablet``), so that the session is
-#: built in that layout at once (the page itself holds no session: --reuse-sessions,
-#: serving/__init__.py) and its link records it. The replaced page's script requests, already
-#: started by the browser's preload scanner, are aborted by the new page.
+#: comes after them, which let the replaced page run BokehJS and Panel first), where the
+#: link names no layout: the layout of the viewport (``phone`` at most PHONE_MAX px wide or a
+#: phone held sideways, ``tablet`` narrower than TABLET_BELOW px, else ``full``) is compared
+#: with the one the session is built in, which the server chose from the same User-Agent
+#: (:func:`layout_of_agent`); where they differ, the page is opened again with ``layout=``
+#: in its link, so that the session is built in that layout at once (the page itself holds
+#: no session: --reuse-sessions, serving/__init__.py) and its link records it. The replaced
+#: page's script requests, already started by the browser's preload scanner, are aborted
+#: by the new page. A phone is so opened once, not twice.
 PAGE_TEMPLATE = """{%% block preamble %%}{{ super() }}<meta name="viewport" content="width=device-width, initial-scale=1">
 <script>(function () {
   var q = location.search;
   if (/[?&]layout=/.test(q)) return;
   var w = Math.min(window.innerWidth || 1e9, document.documentElement.clientWidth || 1e9);
   var h = Math.min(window.innerHeight || 1e9, document.documentElement.clientHeight || 1e9);
-  var l = (w <= %(phone)d || (h <= %(low)d && w < %(tablet)d)) ? "phone" : (w < %(tablet)d ? "tablet" : null);
-  if (l) location.replace(location.pathname + (q ? q + "&" : "?") + "layout=" + l + location.hash);
-})();</script>{%% endblock %%}""" % {"phone": PHONE_MAX, "tablet": TABLET_BELOW, "low": PHONE_LOW}
+  var l = (w <= %(phone)d || (h <= %(low)d && w < %(tablet)d)) ? "phone" : (w < %(tablet)d ? "tablet" : "full");
+  var built = navigator.userAgent.indexOf("%(mobile)s") >= 0 ? "phone" : "full";
+  if (l !== built) location.replace(location.pathname + (q ? q + "&" : "?") + "layout=" + l + location.hash);
+})();</script>{%% endblock %%}""" % {"phone": PHONE_MAX, "tablet": TABLET_BELOW, "low": PHONE_LOW,
+                                     "mobile": MOBILE_AGENT}
 
 
 def install(doc, names):
