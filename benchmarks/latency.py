@@ -20,8 +20,9 @@ patch's measured worth (rpam_explorer/patches).
 ``--cpu-throttle N`` slows each page's CPU N times (Chromium's CDP
 ``Emulation.setCPUThrottlingRate``, a phone: issue 32's target with 4 is p50 <= 100 ms,
 p95 <= 150 ms for the explorer); the floors are throttled alike.
-``--phone`` drives every page in a phone's viewport (390×844, touch, device scale 2), the
-explorer in its phone layout (``layout=phone``); without it, a 1500×1100 desktop's.
+``--phone`` drives every page as a phone (:data:`PHONE`: 390×844, touch, device scale 2, a
+phone's User-Agent), the explorer in its phone layout (``layout=phone``); without it, a
+1500×1100 desktop's.
 Never run by the test suite.
 """
 
@@ -165,8 +166,11 @@ def stop(procs):
             p.wait(5)
 
 
-#: A phone's page (``--phone``): its viewport, touch and pixel ratio.
-PHONE = dict(viewport={"width": 390, "height": 844}, has_touch=True, is_mobile=True, device_scale_factor=2)
+#: A phone's page (``--phone``): its viewport, touch, pixel ratio and User-Agent (Chrome on
+#: an Android phone, as Chrome's reduced agent string reads).
+PHONE = dict(viewport={"width": 390, "height": 844}, has_touch=True, is_mobile=True, device_scale_factor=2,
+             user_agent="Mozilla/5.0 (Linux; Android 10; K) AppleWebKit/537.36 (KHTML, like Gecko) "
+                        "Chrome/131.0.0.0 Mobile Safari/537.36")
 
 
 def measure(browser, url, slider, watch, values, ready, cpu_throttle=1.0, viewport=None, tasks=None, warmup=0,

@@ -19,11 +19,12 @@ measured through the Chrome DevTools Protocol:
                 time from the navigation's start to the first animation frame after every
                 plot has been drawn (each figure's view finished; for the explorer, with
                 the θ_T-θ_D curves' data in).
-Every visit is in a 1500×1100 viewport, the explorer's full layout; with ``--phone`` in a
-phone's (390×844, touch, device scale 2), opened from the link a student is given (no
-``layout=``), so that the explorer opens it again in its phone layout: the time then runs
-from the first page's request (CDP ``Network.requestWillBeSent`` wallTime) to the frame,
-and the bytes are those of both pages.
+Every visit is in a 1500×1100 viewport, the explorer's full layout; with ``--phone`` as a
+phone (390×844, touch, device scale 2, a phone's User-Agent: latency.PHONE), from the link a
+student is given (no ``layout=``), which the explorer builds in its phone layout from the
+User-Agent. The time runs from the first page's request (CDP ``Network.requestWillBeSent``
+wallTime) to the frame: where a page is opened again in another layout (views/a11y.py),
+both pages' time and bytes count.
 Prints each figure (median and range over ``--runs``, alternating the two pages) and the
 explorer's against the bare page's (issue 32's targets: first visit <= 1.0 MB, second
 <= 0.2 MB, throttled <= 3 s). ``--list`` prints the first visit's responses, largest
@@ -168,7 +169,7 @@ def visit(context, url, extra, throttle=None, fresh=True):
 
 #: The browser contexts of the visits: a desktop's (the explorer's full layout) and a phone's.
 DESKTOP = dict(viewport={"width": 1500, "height": 1100})
-PHONE = dict(viewport={"width": 390, "height": 844}, has_touch=True, is_mobile=True, device_scale_factor=2)
+PHONE = latency.PHONE
 
 
 def measure(browser, url, extra, throttle, device=DESKTOP):
@@ -200,7 +201,7 @@ def main(argv=None):
     ap.add_argument("--up-mbit", type=float, default=1.5, help="upload of the throttled visit, Mbit/s (1.5)")
     ap.add_argument("--latency-ms", type=float, default=60.0, help="latency of the throttled visit, ms (60)")
     ap.add_argument("--phone", action="store_true",
-                    help="every visit in a phone's viewport (390x844, touch), from the link without layout=")
+                    help="every visit as a phone (390x844, touch, a phone's User-Agent), from the link without layout=")
     ap.add_argument("--only-explorer", action="store_true", help="skip the bare page")
     ap.add_argument("--list", action="store_true", help="list the explorer's first-visit responses")
     args = ap.parse_args(argv)
