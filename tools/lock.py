@@ -4,10 +4,12 @@
     python tools/lock.py --no-index --find-links WHEELS    # offline, from a folder of wheels
 
 Makes a fresh virtual environment in a temporary folder (with the Python that runs this
-script), installs into it rpam's dependencies and its ``[app]`` extra as pyproject.toml lists
-them (open ranges; rpam itself is not built or pinned), and writes ``pip freeze`` of it, under
+script), installs into it rpam's dependencies and the extras a deployment installs (``[app]``,
+and ``[postgres]`` for a class's answers in PostgreSQL) as pyproject.toml lists them (open
+ranges; rpam itself is not built or pinned), and writes ``pip freeze`` of it, under
 a header saying how it was made, to constraints.txt at the top of the checkout (``-o`` for
-another file). Any other argument goes to that ``pip install`` as it is.
+another file). Any other argument goes to that ``pip install`` as it is: ``-c constraints.txt``
+keeps every version already locked and adds only what is new.
 
 After a new lock: run the tests that tests/app/patches/test_lock.py names for each Panel and Bokeh
 patch, and add the new versions to its ``checked_on`` in app/rpam_explorer/patches/__init__.py.
@@ -26,35 +28,37 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "constraints.txt"
-EXTRA = "app"
+#: The extras a deployment installs: the explorer, and PostgreSQL for the class's answers.
+EXTRAS = ("app", "postgres")
 
 HEADER = """\
-# The explorer's dependencies (rpam's and its [app] extra's, and all they pull in), locked:
+# The explorer's dependencies (rpam's and its {extras} extras', and all they pull in), locked:
 # the versions the served app, its Panel and Bokeh patches (the registry
 # app/rpam_explorer/patches/__init__.py, checked by tests/app/patches/test_lock.py) and the test suite run on.
 # pyproject.toml keeps the library's ranges open; deployments install with this file:
 #   pip install -c constraints.txt "rpam[app]"      (the Dockerfile, the README, tests/run.sh)
+#   pip install -c constraints.txt "rpam[app,postgres]"      (the class's answers in PostgreSQL)
 # Made by one command, never by hand:
 #   python tools/lock.py          (offline: python tools/lock.py --no-index --find-links WHEELS)
-# a fresh virtual environment, pip install of pyproject's dependencies and [{extra}], pip freeze.
+# a fresh virtual environment, pip install of pyproject's dependencies and {extras}, pip freeze.
 # Resolved with Python {python} on {system} {machine}.
 """
 
 
-def requirements(pyproject=ROOT / "pyproject.toml", extra=EXTRA):
-    """rpam's dependencies and those of one extra, as pyproject.toml lists them."""
+def requirements(pyproject=ROOT / "pyproject.toml", extras=EXTRAS):
+    """rpam's dependencies and those of ``extras``, as pyproject.toml lists them."""
     project = tomllib.loads(Path(pyproject).read_text())["project"]
-    return list(project["dependencies"]) + list(project["optional-dependencies"][extra])
+    return list(project["dependencies"]) + [r for e in extras for r in project["optional-dependencies"][e]]
 
 
-def lock(pip_args=(), extra=EXTRA):
-    """The ``pip freeze`` lines of a fresh environment holding rpam's dependencies and ``extra``."""
+def lock(pip_args=(), extras=EXTRAS):
+    """The ``pip freeze`` lines of a fresh environment holding rpam's dependencies and ``extras``."""
     with tempfile.TemporaryDirectory(prefix="rpam-lock-") as tmp:
         env_dir = Path(tmp) / "venv"
         venv.EnvBuilder(with_pip=True).create(env_dir)
         py = env_dir / "bin" / "python"
         pip = [str(py), "-m", "pip", "--disable-pip-version-check"]
-        subprocess.run([*pip, "install", "--quiet", *pip_args, *requirements(extra=extra)], check=True)
+        subprocess.run([*pip, "install", "--quiet", *pip_args, *requirements(extras=extras)], check=True)
         frozen = subprocess.run([*pip, "freeze"], check=True, capture_output=True, text=True).stdout
     return sorted((ln for ln in frozen.splitlines() if ln.strip()), key=str.lower)
 
@@ -69,7 +73,7 @@ def main(argv=None):
         print(f"tools/lock.py: error: {' '.join(map(str, exc.cmd[:5]))} ... exited {exc.returncode}",
               file=sys.stderr)
         return 1
-    header = HEADER.format(extra=EXTRA, python=platform.python_version(), system=platform.system(),
+    header = HEADER.format(extras=" and ".join(f"[{e}]" for e in EXTRAS), python=platform.python_version(), system=platform.system(),
                            machine=platform.machine())
     tmp = args.output.with_name(args.output.name + ".tmp")
     tmp.write_text(header + "\n".join(lines) + "\n")

@@ -51,12 +51,29 @@ def test_the_lock_says_how_it_is_made_and_pins_the_apps_whole_closure():
     assert "python tools/lock.py" in text.split("\n\n")[0]  # the one command, in the header
     locked = pins()
     project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
-    for req in project["dependencies"] + project["optional-dependencies"]["app"]:
+    # the extras a deployment installs (tools/lock.py EXTRAS): the explorer's, PostgreSQL's
+    deployed = project["optional-dependencies"]["app"] + project["optional-dependencies"]["postgres"]
+    for req in project["dependencies"] + deployed:
         name = re.sub(r"[-_.]+", "-", re.match(r"[A-Za-z0-9._-]+", req).group(0)).lower()
         assert name in locked, f"{name} ({req}) is not in constraints.txt: run python tools/lock.py"
     assert "rpam" not in locked
     # the library's own ranges stay open: no pin in pyproject
-    assert not any("==" in r for r in project["dependencies"] + project["optional-dependencies"]["app"])
+    assert not any("==" in r for r in project["dependencies"] + deployed)
+
+
+def test_the_lock_tool_locks_every_extra_a_deployment_installs():
+    """tools/lock.py installs what the guides tell a deployment to install with the lock:
+    "rpam[app]" (the Dockerfile, the README) and "rpam[app,postgres]" (a class's answers in
+    PostgreSQL, docs/guide/teaching.md), so that a new lock keeps psycopg pinned."""
+    spec = importlib.util.spec_from_file_location("rpam_tools_lock", ROOT / "tools" / "lock.py")
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    guides = (ROOT / "Dockerfile").read_text() + (ROOT / "docs" / "guide" / "teaching.md").read_text()
+    groups = re.findall(r'-c constraints\.txt\s+"[^"\n]*?\[([a-z,]+)\]"', guides)
+    assert sorted(groups) == ["app", "app,postgres"], groups  # the Dockerfile's, the guide's
+    assert set(tool.EXTRAS) == {e for g in groups for e in g.split(",")}
+    names = {re.match(r"[A-Za-z0-9._-]+", r).group(0).lower() for r in tool.requirements()}
+    assert {"panel", "bokeh", "psycopg"} <= names
 
 
 @pytest.mark.parametrize("library", ["Panel", "Bokeh"])
