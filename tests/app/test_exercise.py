@@ -15,6 +15,7 @@ import rpam  # noqa: E402
 from rpam_explorer import Explorer, query  # noqa: E402
 from rpam_explorer.serving import answers as answers_db  # noqa: E402
 from rpam_explorer.views.exercise import ExerciseView, from_link  # noqa: E402
+from .._exercises import OWN  # noqa: E402
 
 
 def link(exercise, student, **more):
@@ -261,3 +262,69 @@ def test_the_writer_runs_in_order_and_never_keeps_a_process_alive():
     assert got == list(range(50)) and all(f.done() for f in futures)
     assert isinstance(boom.exception(), ZeroDivisionError)
     assert w.submit(lambda: "still running").result(30) == "still running"  # after a failure too
+
+
+def test_a_teachers_file_is_served_beside_rpams_exercises(off, tmp_path, monkeypatch):
+    """serving/catalogue.py: with RPAM_EXERCISES_FILE, a sheet's link to the teacher's own
+    exercise opens its variant, as rpam.load_exercises reads the file; rpam's stay."""
+    from rpam_explorer.serving import catalogue
+
+    path = tmp_path / "mine.toml"
+    path.write_text(OWN, "utf-8")
+    monkeypatch.setenv(catalogue.FILE, str(path))
+    assert list(catalogue.exercises()) == [*rpam.EXERCISES, "my-lock"]
+    expected = rpam.load_exercises(path)["my-lock"].variant("s03")
+    view, settings = from_link(link("my-lock", "s03"))
+    assert view.error is None and view.variant.values == expected.values
+    assert view.variant.answer == pytest.approx(expected.answer)
+    assert settings == dict(expected.settings)
+    assert "my-lock" in text_of(from_link(link("no-such", "s03"))[0].error)  # the names it lists
+    # without the file, the same link is one line naming the exercises there are
+    monkeypatch.delenv(catalogue.FILE)
+    view, _ = from_link(link("my-lock", "s03"))
+    assert view.variant is None and "'my-lock'" in view.error and "my-lock," not in view.error
+
+
+@pytest.mark.parametrize("content, says", [
+    (None, "cannot be read"),
+    ("[my-lock]\ntitle = 1\n", "my-lock"),
+    (OWN.replace("[my-lock]", "[lock-phi]"), "give yours another name"),
+])
+def test_a_bad_file_of_exercises_stops_the_start_with_one_line(tmp_path, monkeypatch, capsys, content, says):
+    from rpam_explorer import serving
+    from rpam_explorer.serving import catalogue
+
+    path = tmp_path / "mine.toml"
+    if content is not None:
+        path.write_text(content, "utf-8")
+    monkeypatch.setenv(catalogue.FILE, str(path))
+    with pytest.raises(catalogue.CatalogueConfigError):
+        catalogue.settings()
+    with pytest.raises(SystemExit) as exc:
+        serving.main()
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"RPAM_EXERCISES_FILE = {str(path)!r}" in err and says in err, err
+    assert err.count(str(path)) == 1, err  # the path once
+
+
+def test_the_teachers_page_reads_the_answers_to_their_own_exercises(tmp_path, monkeypatch):
+    """serving/teacher.py's summary checks an answer to the teacher's own exercise against
+    its variant (the same file served); without the file it counts the answer as unread."""
+    from types import SimpleNamespace
+
+    from rpam_explorer.serving import catalogue, teacher
+
+    path = tmp_path / "mine.toml"
+    path.write_text(OWN, "utf-8")
+    v = rpam.load_exercises(path)["my-lock"].variant("s03")
+    rows = [SimpleNamespace(exercise="my-lock", student_id="s03", answer=f"{v.answer + 1.0:.3f}", right=False,
+                            at="2026-12-24T16:00:00"),
+            SimpleNamespace(exercise="my-lock", student_id="s03", answer=f"{v.answer:.3f}", right=True,
+                            at="2026-12-24T16:01:00")]
+    monkeypatch.setenv(catalogue.FILE, str(path))
+    (ex,) = teacher.summary(rows)
+    assert (ex["title"], ex["unit"], ex["tolerance"], ex["unread"]) == (v.title, "deg", 0.25, 0)
+    assert ex["students"]["s03"]["first_right"] == 2
+    monkeypatch.delenv(catalogue.FILE)
+    assert teacher.summary(rows)[0]["unread"] == 2

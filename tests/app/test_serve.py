@@ -31,7 +31,7 @@ served = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(served)
 
 SETTINGS = ("RPAM_PORT", "RPAM_ADDRESS", "RPAM_ALLOW_ORIGIN", "RPAM_ALLOW_ANY_ORIGIN", "RPAM_NUM_PROCS",
-            "BOKEH_ALLOW_WS_ORIGIN")
+            "BOKEH_ALLOW_WS_ORIGIN", "RPAM_EXERCISES_FILE")
 
 
 @pytest.fixture

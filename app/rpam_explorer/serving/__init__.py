@@ -19,6 +19,8 @@ Environment (all optional; a bad value stops ``main`` with one line and exit sta
   RPAM_PATCHES_SKIP    patches left out, comma-separated names (patches.PATCHES)
   BOKEH_VALIDATE_DOC   unset, set to ``false``: Bokeh does not re-check each new session's
                        document (the tests check it once)
+  RPAM_EXERCISES_FILE  a TOML file of the teacher's own exercises, served beside rpam's
+                       (catalogue.py; ``rpam explore --exercises``)
   RPAM_ANSWERS, RPAM_DATABASE_URL, RPAM_ANSWERS_DB, RPAM_ANSWERS_PER_MINUTE,
   RPAM_TEACHER_TOKEN, RPAM_EXERCISE_SHOW_ANSWER
                        the exercises' answers and the teacher page (answers.py, teacher.py)
@@ -302,15 +304,16 @@ def main(args=None, *, port=None, address=None, extra=(), prefix="python -m app.
     with ``prefix`` (the command's name), exit status 2; so are Panel and Bokeh outside the
     supported window (compat.SUPPORTED)."""
     from .. import compat, patches
-    from . import answers
+    from . import answers, catalogue
 
     try:
         cmd = argv(port=port, address=address, extra=extra) if args is None else args
         patches.settings()
         compat.check()
         answers.settings()
+        catalogue.settings()
     except (ConfigError, patches.PatchesConfigError, compat.UnsupportedVersions,
-            answers.AnswersConfigError) as exc:
+            answers.AnswersConfigError, catalogue.CatalogueConfigError) as exc:
         print(f"{prefix}: {exc}", file=sys.stderr)
         raise SystemExit(2) from None
     from .gcpolicy import enable as gc_policy

@@ -47,9 +47,9 @@ def allowed(given, token):
 
 # --- what the page shows ------------------------------------------------------------------------------
 def _variant(exercise, student_id):
-    import rpam
+    from . import catalogue  # (rpam, imported when the page is first asked for)
 
-    return rpam.get_exercise(exercise).variant(student_id)
+    return catalogue.get(exercise).variant(student_id)
 
 
 def summary(rows):

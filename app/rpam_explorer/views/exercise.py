@@ -1,5 +1,6 @@
 """A student's exercise in the explorer (issue 35 item 2): the link ``?exercise=NAME&student=ID``
-opens the student's variant (rpam: ``rpam.get_exercise(NAME).variant(ID)``): the question
+opens the student's variant (rpam: ``rpam.get_exercise(NAME).variant(ID)``, of rpam's
+exercises and the teacher's file, serving/catalogue.py): the question
 above the plots, the explorer set up as the variant's settings say (its link parameters,
 read by query.read like any link's), an answer box with the unit (a choice of names for a
 choice exercise), the record's download for an exercise with one, and the feedback of
@@ -30,6 +31,7 @@ from ..patches.workarounds import served
 from ..query import _show
 from ..query import _text as _link_text
 from ..serving import answers as answers_db
+from ..serving import catalogue
 
 log = logging.getLogger(__name__)
 #: Said after the feedback when an answer could not be stored for the teacher.
@@ -46,7 +48,7 @@ def _text(raw):
 
 
 def _names():
-    return ", ".join(rpam.EXERCISES)
+    return catalogue.names()
 
 
 def from_link(args):
@@ -62,7 +64,7 @@ def from_link(args):
         return ExerciseView(error=f"This link has student = {_show(sid)} but no exercise: add "
                                   f"exercise=NAME, one of {_names()}. The explorer opens as usual."), args
     try:
-        exercise = rpam.get_exercise(name)
+        exercise = catalogue.get(name)
     except rpam.ParameterError:
         return ExerciseView(error=f"exercise = {_show(name)} from the link is not an exercise: one of "
                                   f"{_names()}. The explorer opens as usual."), args

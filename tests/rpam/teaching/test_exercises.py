@@ -24,6 +24,7 @@ NAMES = list(rpam.EXERCISES)
 # the digits a template may hold (figure, equation and section numbers), written out in the
 # tours' test independently of rpam's own check
 from .test_tours import _literal_digits  # noqa: E402
+from ..._exercises import OWN  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -372,19 +373,6 @@ def _one(name):
     start = text.index(f"[{name}]")
     nxt = text.find("\n[", start + 1)
     return text[start: nxt if nxt > 0 else None] + "\n"
-
-
-OWN = """
-[my-lock]
-title = "Locking at a larger b"
-computation = "lock_phi"
-question = "With b = A/ω = {b:.2f}, below which φ does Spencer's model lock?"
-unit = "deg"
-tolerance = 0.25
-hints = ["Use the lock map."]
-vary.b = { min = 0.5, max = 0.9, step = 0.05 }
-settings = { models = "double-shearing", A = "{A}", omega = "{omega}" }
-"""
 
 
 def test_a_teachers_file(tmp_path):
