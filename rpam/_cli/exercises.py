@@ -10,6 +10,8 @@ CSV, and each student's data file for an exercise with a record. ``NAME`` may be
 
 from __future__ import annotations
 
+import os
+import shlex
 import sys
 
 
@@ -76,4 +78,10 @@ def run(args):
     pages = sum(1 for f in files if f.endswith(".html")) - 1
     sys.stdout.write(f"{', '.join(ex.name for ex in chosen)}: {pages} student pages, all.html and "
                      f"key.csv in {args.out}\n")
+    if args.file and any(ex.name in own for ex in chosen):
+        # the links open the teacher's exercises only where the explorer serves the same file
+        path = os.path.abspath(args.file)
+        sys.stdout.write(f"the links open your exercises in an explorer served with them: "
+                         f"rpam explore --exercises {shlex.quote(path)} "
+                         f"(or RPAM_EXERCISES_FILE={shlex.quote(path)})\n")
     return 0

@@ -1,4 +1,6 @@
-"""``rpam explore [--port N] [--address A] [--show]``: serve the explorer in a browser.
+"""``rpam explore [--port N] [--address A] [--exercises TOML] [--show]``: serve the explorer
+in a browser (``--exercises``: a file of the teacher's own exercises, served beside rpam's,
+as ``rpam exercises --file`` reads it; the environment's RPAM_EXERCISES_FILE).
 
 The explorer is the package ``rpam_explorer`` (installed with rpam, from app/ in the
 checkout) and needs the ``[app]`` extra (Panel, Bokeh, ...). Nothing of it is imported until
@@ -12,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import os
 import sys
 
 #: The modules of the ``[app]`` extra the served explorer imports.
@@ -42,6 +45,9 @@ def add_parser(sub):
                    help="port to serve on, 1..65535 (default: RPAM_PORT, else 5006)")
     p.add_argument("--address", default=None,
                    help="address to bind (default: RPAM_ADDRESS, else 127.0.0.1)")
+    p.add_argument("--exercises", metavar="TOML", default=None,
+                   help="a TOML file of your own exercises (as rpam exercises --file reads it), whose "
+                        "students' links the explorer then opens (default: RPAM_EXERCISES_FILE)")
     p.add_argument("--show", action="store_true", help="open the explorer in a web browser")
     p.set_defaults(run=run)
 
@@ -69,5 +75,7 @@ def run(args):
 
     if sys.argv[1:2] == ["explore"]:  # the program is `rpam explore` (not a caller of rpam's main)
         serving.exec_with_allocator()  # once, before anything is served (see its docstring)
+    if args.exercises is not None:  # checked by serving.main, as the environment's would be
+        os.environ["RPAM_EXERCISES_FILE"] = os.path.abspath(args.exercises)
     extra = ["--show"] if args.show else []
     return serving.main(port=args.port, address=args.address, extra=extra, prefix="rpam explore: error")

@@ -168,6 +168,8 @@ def test_a_teachers_own_file_and_the_list(tmp_path, capsys):
     listed = capsys.readouterr().out.splitlines()
     assert listed[-1] == "my-lock: Locking" and len(listed) == len(rpam.EXERCISES) + 1
     out = _sheets(tmp_path, "my-lock", None, "--file", str(own))
+    # the sheets' links open only in an explorer that serves the same file: said, with the command
+    assert f"rpam explore --exercises {own}" in capsys.readouterr().out.splitlines()[-1]
     assert decode_svg(re.search(r"<svg.*?</svg>", (out / "students" / "s01.html").read_text("utf-8"),
                                 flags=re.S).group(0)) == _link("my-lock", "s01")
     own.write_text('[lock-phi]\ntitle = "x"\n', "utf-8")

@@ -13,7 +13,7 @@ from rpam._cli import explore as _cli_explore
 from rpam._cli.main import main
 
 SETTINGS = ("RPAM_PORT", "RPAM_ADDRESS", "RPAM_ALLOW_ORIGIN", "RPAM_ALLOW_ANY_ORIGIN", "RPAM_NUM_PROCS",
-            "BOKEH_ALLOW_WS_ORIGIN")
+            "BOKEH_ALLOW_WS_ORIGIN", "RPAM_EXERCISES_FILE")
 
 
 def run(*args, env=None):
@@ -75,6 +75,29 @@ def test_a_bad_setting_is_one_line_and_status_2():
     p = run("explore", env={"RPAM_NUM_PROCS": "two"})
     assert p.returncode == 2 and "Traceback" not in p.stderr
     assert p.stderr.strip() == "rpam explore: error: RPAM_NUM_PROCS = 'two' is not allowed: an integer >= 1 (default 1)"
+
+
+def test_exercises_names_the_teachers_file_for_the_server(monkeypatch, tmp_path):
+    """``--exercises FILE``: the server is started with RPAM_EXERCISES_FILE set to the file's
+    absolute path (serving/catalogue.py reads and checks it as it would the environment's)."""
+    pytest.importorskip("panel")
+    from rpam_explorer import serving
+
+    seen = []
+    monkeypatch.setenv("RPAM_EXERCISES_FILE", "")  # so that the command's own setting is undone after
+    monkeypatch.delenv("RPAM_EXERCISES_FILE")
+    monkeypatch.setattr(serving, "main", lambda **kw: seen.append(os.environ.get("RPAM_EXERCISES_FILE")) or 0)
+    monkeypatch.setattr(sys, "argv", ["some_program.py"])
+    monkeypatch.chdir(tmp_path)
+    assert main(["explore", "--exercises", "mine.toml"]) == 0
+    assert seen == [str(tmp_path / "mine.toml")]
+
+
+def test_a_bad_file_of_exercises_is_one_line_and_status_2(tmp_path):
+    p = run("explore", "--exercises", str(tmp_path / "none.toml"))
+    assert p.returncode == 2 and "Traceback" not in p.stderr and p.stderr.count("\n") == 1, p.stderr
+    assert p.stderr.startswith(f"rpam explore: error: RPAM_EXERCISES_FILE = {str(tmp_path / 'none.toml')!r}: "
+                               "cannot be read"), p.stderr
 
 
 def test_without_the_app_extra_one_line_names_the_install_command(monkeypatch, capsys):
