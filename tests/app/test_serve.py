@@ -678,6 +678,40 @@ def test_a_sessions_readouts_come_with_its_document_not_after_it(server):
     assert [e for e in later if e.get("attr") == "text"] == [], later
 
 
+@pytest.mark.server
+def test_a_server_given_a_teachers_file_opens_the_links_of_its_sheets(tmp_path):
+    """RPAM_EXERCISES_FILE (serving/catalogue.py) in the served command: the link a sheet of
+    the teacher's own exercise holds builds a session whose document asks the student's
+    question, with the student's drawn numbers."""
+    from .._exercises import OWN
+
+    import rpam
+
+    path = tmp_path / "mine.toml"
+    path.write_text(OWN, "utf-8")
+    variant = rpam.load_exercises(path)["my-lock"].variant("s01")
+    link = "?exercise=my-lock&student=s01"
+    wsclient = _wsclient()
+    s = served.start_server(env={"RPAM_EXERCISES_FILE": str(path)})
+    try:
+        async def run():
+            session = wsclient.Session(s.url, timeout=30.0)  # the websocket; the link is the page's
+            status, _, body = raw_get(s.port, "/" + link, timeout=120)
+            assert status == 200
+            doc = await session.connect(body.decode())
+            await session.close()
+            return doc
+
+        doc = _run_in_thread(run, 120)
+        assert log_is_clean(s.log()), s.log()
+    finally:
+        served.stop_server(s)
+    texts = " ".join(str(d.get("attributes", {}).get("text", "")) for d in wsclient._walk(doc)
+                     if d.get("type") == "object")
+    assert f"With b = A/ω = {variant.values['b']:.2f}, below which φ" in texts, texts[:2000]
+    assert "not an exercise" not in texts
+
+
 def _token_session_id(html):
     """The session id inside the page's token (a JWT; its payload is base64 JSON)."""
     import base64
