@@ -45,17 +45,12 @@ def run(args):
     from .._solving.validate import ParameterError
     from .._teaching.exercises import EXERCISES, ExerciseError, load_exercises, write_sheets
 
-    exercises = dict(EXERCISES)
+    exercises = EXERCISES
     if args.file:
         try:
-            own = load_exercises(args.file)
+            exercises = load_exercises(args.file, beside=EXERCISES)
         except ExerciseError as exc:
             return _fail(str(exc))
-        clash = [n for n in own if n in exercises]
-        if clash:
-            return _fail(f"file = {args.file!r}: exercise {clash[0]!r} is also one of rpam's: "
-                         "give yours another name")
-        exercises.update(own)
     if args.list:
         for name, ex in exercises.items():
             sys.stdout.write(f"{name}: {ex.title}\n")
@@ -78,7 +73,7 @@ def run(args):
     pages = sum(1 for f in files if f.endswith(".html")) - 1
     sys.stdout.write(f"{', '.join(ex.name for ex in chosen)}: {pages} student pages, all.html and "
                      f"key.csv in {args.out}\n")
-    if args.file and any(ex.name in own for ex in chosen):
+    if args.file and any(ex.name not in EXERCISES for ex in chosen):
         # the links open the teacher's exercises only where the explorer serves the same file
         path = os.path.abspath(args.file)
         sys.stdout.write(f"the links open your exercises in an explorer served with them: "

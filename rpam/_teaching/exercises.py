@@ -868,19 +868,23 @@ def _parse_exercises(raw, source):
     return exercises
 
 
-def load_exercises(source=None):
+def load_exercises(source=None, beside=None):
     """Read and check exercises: the package's ``exercises.toml`` (None), a TOML file (a path)
     or TOML text (a str holding a newline).
+
+    ``beside``: exercises the file's are added to (a teacher's file beside :data:`EXERCISES`):
+    none of the file's may have a name of theirs, and the result holds both, theirs first.
 
     Returns
     -------
     Mapping of str -> Exercise
-        Read-only, in the file's order.
+        Read-only, in the file's order (after ``beside``'s).
 
     Raises
     ------
     ExerciseError
-        For the first fault, naming the file, the exercise and the key.
+        For the first fault, naming the file, the exercise and the key; for an exercise named
+        like one of ``beside``.
     """
     if source is None:
         text, label = resources.files(__package__).joinpath("exercises.toml").read_text("utf-8"), \
@@ -900,7 +904,14 @@ def load_exercises(source=None):
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ExerciseError(f"not valid TOML ({exc})", source=label) from None
-    return MappingProxyType(_parse_exercises(raw, label))
+    own = _parse_exercises(raw, label)
+    if beside is None:
+        return MappingProxyType(own)
+    clash = next((n for n in own if n in beside), None)
+    if clash is not None:
+        raise ExerciseError(f"also the name of one of {', '.join(beside)}: give yours another name",
+                            exercise=clash, source=label)
+    return MappingProxyType({**beside, **own})
 
 
 #: Name -> Exercise (read-only), from the package's exercises.toml.

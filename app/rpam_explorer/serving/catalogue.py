@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import functools
 import os
-import types
 
 import rpam
 
@@ -51,13 +50,8 @@ def names(environ=None):
 @functools.lru_cache(maxsize=4)
 def _with_file(path):
     try:
-        own = rpam.load_exercises(path)
+        return rpam.load_exercises(path, beside=rpam.EXERCISES)
     except rpam.ExerciseError as exc:
         why = str(exc)
         why = why[len(path) + 1:].strip() if why.startswith(path + ":") else why  # the path once
         raise CatalogueConfigError(f"{FILE} = {path!r}: {why}") from None
-    clash = [n for n in own if n in rpam.EXERCISES]
-    if clash:
-        raise CatalogueConfigError(f"{FILE} = {path!r}: exercise {clash[0]!r} is also one of rpam's "
-                                   f"({', '.join(rpam.EXERCISES)}): give yours another name")
-    return types.MappingProxyType({**rpam.EXERCISES, **own})

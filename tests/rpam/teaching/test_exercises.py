@@ -385,6 +385,17 @@ def test_a_teachers_file(tmp_path):
     assert v.answer == pytest.approx(math.degrees(math.asin(v.values["b"] / rpam.lock_boundary(v.values["b"]))))
     assert f"{v.values['b']:.2f}" in v.question
     assert rpam.load_exercises(OWN)["my-lock"].variant("s01").values == v.values
+    # beside rpam's: both, rpam's first; a name of rpam's refused, naming the file and the exercise
+    both = rpam.load_exercises(path, beside=rpam.EXERCISES)
+    assert list(both) == [*rpam.EXERCISES, "my-lock"] and both["lock-phi"] is rpam.EXERCISES["lock-phi"]
+    with pytest.raises(TypeError):
+        both["x"] = None  # read-only
+    clash = tmp_path / "clash.toml"
+    clash.write_text(OWN.replace("[my-lock]", "[lock-phi]"), "utf-8")
+    with pytest.raises(rpam.ExerciseError, match="give yours another name") as exc:
+        rpam.load_exercises(clash, beside=rpam.EXERCISES)
+    assert exc.value.exercise == "lock-phi" and str(exc.value).startswith(f"{clash}: exercise 'lock-phi': ")
+    assert list(rpam.load_exercises(clash)) == ["lock-phi"]  # alone, it is a file like any
 
 
 @pytest.mark.parametrize("change,match", [
