@@ -51,6 +51,8 @@ def open_tab(page, title):
             """() => !document.querySelector('.pn-loading') ||
                      !document.querySelector('.pn-loading').checkVisibility()""", timeout=30000)
     page.wait_for_timeout(800)
+    # and the page's script (views/a11y.py) has walked what was added: no walk pending
+    page.wait_for_function("() => window.rpamA11y && window.rpamA11y.timer === null", timeout=30000)
 
 
 def violations(page):
