@@ -326,6 +326,12 @@ def test_the_layout_is_chosen_before_the_page_loads_a_script(server):
     first_src = re.search(r"<script[^>]*\bsrc=", head)
     assert first_src and choose < first_src.start(), head[:2000]
     assert head.count("<title>") == 1 and head.count('rel="icon"') == 1  # Panel's head kept
+    # and every shadow root gets the page's style sheet as it is made, before any script runs
+    from rpam_explorer.views import a11y
+
+    sheet = head.index("A.sheet.replaceSync(" + json.dumps(a11y.CSS) + ");")
+    wrap = head.index("Element.prototype.attachShadow = function (init) {")
+    assert choose < sheet < wrap < first_src.start()
 
 
 def test_a_phones_user_agent_builds_the_phone_layout_and_the_page_reads_the_same_text():

@@ -236,6 +236,34 @@ def _open_tab(page, title):
     page.wait_for_timeout(1000)
 
 
+#: Browser-side: the page's scrollWidth at every frame until ``stop`` is set.
+FRAMES = """() => { window.__widths = []; window.__stop = false;
+  const step = () => { window.__widths.push(document.documentElement.scrollWidth);
+                       if (!window.__stop) requestAnimationFrame(step); };
+  requestAnimationFrame(step); }"""
+
+
+def test_a_tab_built_on_a_phone_is_never_drawn_wider_than_the_screen(browser, server):
+    """views/a11y.py: each shadow root has the page's style sheet (its rows wrapping on a
+    narrow screen) from when it is made, so a tab built when first shown is laid out at the
+    phone's width from its first frame; the document-ready walk added it later (the Calibrate
+    h tab's row was 920 px wide until then)."""
+    ctx, page, watch = touch_page(browser, server, 390, 844)
+    try:
+        fresh = page.evaluate("""() => document.createElement('div').attachShadow({mode: 'open'})
+                                        .adoptedStyleSheets.includes(window.rpamA11y.sheet)""")
+        assert fresh
+        page.evaluate(FRAMES)
+        page.get_by_role("tab", name="Calibrate h", exact=True).first.click()
+        page.locator(".rpam-calibration").first.wait_for(state="attached", timeout=30000)
+        page.wait_for_timeout(1000)
+        widths = page.evaluate("() => { window.__stop = true; return window.__widths; }")
+        assert len(widths) > 10 and max(widths) <= 390, sorted(set(widths))
+        assert not watch.errors and not watch.failed
+    finally:
+        ctx.close()
+
+
 @pytest.mark.parametrize("size", [(390, 844), (844, 390), (820, 1180)], ids=lambda s: f"{s[0]}x{s[1]}")
 def test_the_data_and_element_tabs_fit_the_width_and_the_square_the_screen(browser, server, size, artifacts):
     """The Data tab's columns one under another and the Element tab's square scaled to the

@@ -15,7 +15,8 @@ and, where an element has no name of its own:
   (``.rpam-alt``) as polite live regions, so that a screen reader reads them when they change;
 - adds one style sheet to every shadow root: a visible focus ring, and where the viewport is
   narrow or the pointer coarse (a phone, a tablet) touch targets of at least 44×44 CSS px
-  and text of at least 14 CSS px.
+  and text of at least 14 CSS px (in a served page each root has it from when it is made,
+  :data:`PAGE_TEMPLATE`; the walk adds it where that has not run).
 
 When the link names no layout, the session is built in the phone layout where the page's
 User-Agent says a phone (:func:`layout_of_agent`), else in the full one; a page whose
@@ -28,6 +29,8 @@ Nothing here computes: every text it places was made by the server (the labels) 
 """
 
 from __future__ import annotations
+
+import json
 
 from bokeh.models import CustomJS
 
@@ -188,7 +191,7 @@ function observe(root) {
 const main = document.querySelector('[data-root-id]') || document.body.firstElementChild;
 if (main && !document.querySelector('main, [role=main]')) main.setAttribute('role', 'main');
 if (!document.documentElement.lang) document.documentElement.lang = 'en';
-document.adoptedStyleSheets = [...document.adoptedStyleSheets, sheet];
+if (!document.adoptedStyleSheets.includes(sheet)) document.adoptedStyleSheets = [...document.adoptedStyleSheets, sheet];
 fix(document);
 observe(document.body);
 
@@ -221,6 +224,12 @@ def layout_of_agent(user_agent):
 #: no session: --reuse-sessions, serving/__init__.py) and its link records it. The replaced
 #: page's script requests, already started by the browser's preload scanner, are aborted
 #: by the new page. A phone is so opened once, not twice.
+#: Its second script gives the page :data:`CSS` (wrapping rows, touch sizes, the focus ring)
+#: in every shadow root as the root is made (``attachShadow``, the DOM's), so that a view is
+#: laid out once with it from its first frame; before, the document-ready script's walk added
+#: it after the first layout (a tab drawn wide, then wrapped; on a loaded machine a test's
+#: read came before the walk). The walk still adds it where this script has not run (an
+#: explorer in a notebook).
 PAGE_TEMPLATE = """{%% block preamble %%}{{ super() }}<meta name="viewport" content="width=device-width, initial-scale=1">
 <script>(function () {
   var q = location.search;
@@ -230,8 +239,22 @@ PAGE_TEMPLATE = """{%% block preamble %%}{{ super() }}<meta name="viewport" cont
   var l = (w <= %(phone)d || (h <= %(low)d && w < %(tablet)d)) ? "phone" : (w < %(tablet)d ? "tablet" : "full");
   var built = navigator.userAgent.indexOf("%(mobile)s") >= 0 ? "phone" : "full";
   if (l !== built) location.replace(location.pathname + (q ? q + "&" : "?") + "layout=" + l + location.hash);
+})();
+(function () {
+  if (!("adoptedStyleSheets" in ShadowRoot.prototype)) return;
+  var A = window.rpamA11y = {roots: new WeakSet(), observed: new WeakSet(), timer: null,
+                             sheet: new CSSStyleSheet(), sheetText: true};
+  A.sheet.replaceSync(%(css)s);
+  document.adoptedStyleSheets = [A.sheet];
+  var attach = Element.prototype.attachShadow;
+  Element.prototype.attachShadow = function (init) {
+    var root = attach.call(this, init);
+    root.adoptedStyleSheets = [A.sheet];
+    A.roots.add(root);
+    return root;
+  };
 })();</script>{%% endblock %%}""" % {"phone": PHONE_MAX, "tablet": TABLET_BELOW, "low": PHONE_LOW,
-                                     "mobile": MOBILE_AGENT}
+                                     "mobile": MOBILE_AGENT, "css": json.dumps(CSS)}
 
 
 def install(doc, names):
