@@ -16,6 +16,7 @@ import logging
 import weakref
 
 import panel as pn
+from bokeh.models import CustomJS
 from panel.io import hold
 from panel.io.state import set_curdoc
 
@@ -33,7 +34,7 @@ from .steps import Steps
 from .views import a11y
 from .views.calibration import CalibrationView
 from .views.controls import Controls
-from .views.curves import CurvesView, preset_caption
+from .views.curves import STRAIN_LATER, CurvesView, preset_caption
 from .views.data import DataView
 from .views.element import ElementView
 from .views.exercise import from_link as exercise_from_link
@@ -122,6 +123,7 @@ class Explorer(Steps, pn.viewable.Viewer):
             pn.state.onload(gcpolicy.session_started)
             browser.install(pn.state.curdoc)
             a11y.install(pn.state.curdoc, self._accessible_names())
+            pn.state.curdoc.js_on_event("document_ready", CustomJS(code=STRAIN_LATER))
             # and at once: when a class opens the page together, many sessions are built
             # before the first page is up, and each automatic collection of the oldest
             # generation would walk all of them (gcpolicy.py)

@@ -378,3 +378,46 @@ def test_every_text_pane_carries_its_contrast_from_its_first_frame():
     assert [p for p in panes if sheet not in p.stylesheets] == []
     drawn = [m for m in doc.models if "markdown" in (getattr(m, "css_classes", None) or ())]
     assert len(drawn) >= 6 and all(sheet in m.stylesheets for m in drawn)
+
+
+def test_a_session_opened_in_one_column_puts_the_strain_path_in_the_page_when_asked(monkeypatch):
+    """views/curves.py: served in the phone or tablet layout, the strain path (below the
+    fold there) is a slot until the page's script presses its button (scrolled near it);
+    then its figure takes the slot's place, once. Opened in the full layout, or not served,
+    or moved to the full layout before, the figure is there at once."""
+    from bokeh.document import Document
+
+    from rpam_explorer.views import curves
+
+    monkeypatch.setattr(curves, "served", lambda: True)
+    for layout in ("phone", "tablet"):
+        ex = Explorer({"layout": [layout]})
+        doc = Document()
+        doc.add_root(ex.__panel__().get_root(doc))
+        strain = ex.figures.strain
+        assert strain.document is None  # not in the page
+        slot = ex.curves._strain_slot
+        extra = ex.curves._extra.objects
+        assert slot in extra and extra.index(slot) == extra.index(ex.curves.readout) + 1
+        assert slot.height == strain.height  # holds the figure's place
+        button = slot.objects[0]
+        assert (getattr(button, "label", None) or button.name) == "Show the strain path"
+        button.clicks += 1  # as the page's script (STRAIN_LATER) presses it
+        extra = ex.curves._extra.objects
+        assert slot not in extra and _plot(ex.curves._panes["strain"]) is strain
+        assert ex.curves._panes["strain"] in extra and strain.document is doc
+        ex.state.layout = "full"
+        ex.state.layout = layout
+        assert ex.curves._panes["strain"] in ex.curves._extra.objects
+    ex = Explorer({"layout": ["phone"]})  # moved to the full layout before the page was scrolled
+    doc = Document()
+    doc.add_root(ex.__panel__().get_root(doc))
+    ex.state.layout = "full"
+    assert ex.figures.strain.document is doc and _plot(ex.curves._rows[0].objects[0]) is ex.figures.strain
+    ex.state.layout = "phone"
+    assert ex.curves._panes["strain"] in ex.curves._extra.objects
+    monkeypatch.setattr(curves, "served", lambda: False)  # a notebook's explorer: at once
+    ex = Explorer({"layout": ["phone"]})
+    doc = Document()
+    doc.add_root(ex.__panel__().get_root(doc))
+    assert ex.curves._strain_slot is None and ex.figures.strain.document is doc

@@ -236,6 +236,38 @@ def _open_tab(page, title):
     page.wait_for_timeout(1000)
 
 
+STRAIN = "() => Bokeh.documents[0].get_model_by_name('strain-cursor')"
+#: every figure of the page drawn (its view has finished), the strain path's among them
+ALL_DRAWN = """() => {
+  const views = [];
+  const walk = (v) => { views.push(v); for (const c of (v.child_views || [])) walk(c); };
+  for (const r of (Bokeh.index.roots || Object.values(Bokeh.index))) walk(r);
+  const figs = views.filter((v) => v.model.type === 'Figure' || v.model.constructor.__name__ === 'Figure');
+  const strain = figs.filter((v) => v.model.renderers.some((r) => r.data_source.name === 'strain-cursor'));
+  return strain.length === 1 && figs.every((v) => v.has_finished());
+}"""
+
+
+@pytest.mark.parametrize("size", [(390, 844), (820, 1180)], ids=lambda s: f"{s[0]}x{s[1]}")
+def test_the_strain_path_is_drawn_as_the_page_is_scrolled_to_it(browser, server, size):
+    """views/curves.py: on a phone or a tablet the strain path, below the fold, is left out of
+    the page that opens and drawn once the page is scrolled near it, here by a jump to the
+    end of the page (which no frame sees pass over it)."""
+    width, height = size
+    ctx, page, watch = touch_page(browser, server, width, height)
+    try:
+        assert page.evaluate(f"() => !({STRAIN[6:]})")  # not in the page that opened
+        slot = page.locator(".rpam-strain-later").first
+        assert slot.bounding_box()["y"] > height  # below the fold
+        page.evaluate("() => window.scrollTo(0, document.documentElement.scrollHeight)")
+        page.wait_for_function(f"() => !!({STRAIN[6:]}) && {STRAIN[6:]}.data.x.length > 0", timeout=15000)
+        page.wait_for_function(ALL_DRAWN, timeout=15000)
+        assert page.locator(".rpam-strain-later").count() == 0
+        assert not watch.errors and not watch.failed
+    finally:
+        ctx.close()
+
+
 #: Browser-side: the page's scrollWidth at every frame until ``stop`` is set.
 FRAMES = """() => { window.__widths = []; window.__stop = false;
   const step = () => { window.__widths.push(document.documentElement.scrollWidth);

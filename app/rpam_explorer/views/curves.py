@@ -16,7 +16,7 @@ import rpam
 
 from ..compat_versions import label
 from ..patches import panes
-from ..patches.workarounds import one_message
+from ..patches.workarounds import one_message, served
 from ..steps import Steps
 from .a11y import TEXT_SHEETS
 from .controls import TOP_MESSAGES
@@ -33,6 +33,37 @@ SR_ONLY = {"position": "absolute", "width": "1px", "height": "1px", "overflow": 
            "clip-path": "inset(50%)", "white-space": "nowrap"}
 #: The one-column layouts (a phone's, a tablet's).
 COMPACT = ("phone", "tablet")
+
+#: Browser-side, run once the document is ready: where the page holds the strain path's slot
+#: (:meth:`CurvesView._strain_or_slot`), its button is pressed once the page is scrolled to
+#: within a screen of it or past it (the slot's view found among Bokeh's views).
+STRAIN_LATER = r"""
+const find = (v) => {
+  if (!v) return null;
+  if (v.model && (v.model.css_classes || []).includes('rpam-strain-slot')) return v;
+  for (const c of (v.child_views || [])) { const f = find(c); if (f) return f; }
+  return null;
+};
+let slot = null;
+for (const r of (Bokeh.index.roots || Object.values(Bokeh.index))) { slot = find(r); if (slot) break; }
+if (!slot) return;
+// checked once a frame while the page scrolls or resizes (a jump by the End key or a link
+// passes over the slot without a frame in which an IntersectionObserver would see it)
+let queued = false, done = false;
+const check = () => {
+  queued = false;
+  if (done || slot.el.getBoundingClientRect().top > 2 * window.innerHeight) return;
+  done = true;
+  window.removeEventListener('scroll', later);
+  window.removeEventListener('resize', later);
+  const b = slot.child_views.length ? slot.child_views[0].el.shadowRoot.querySelector('button') : null;
+  if (b) b.click();
+};
+const later = () => { if (!queued) { queued = true; requestAnimationFrame(check); } };
+window.addEventListener('scroll', later, {passive: true});
+window.addEventListener('resize', later, {passive: true});
+later();
+"""
 
 
 def _assign_param(obj, name, value):
@@ -276,6 +307,7 @@ class CurvesView(Steps):
                        for name, fig in (("strain", f.strain), ("theta", f.with_key("theta")),
                                          ("dev", f.with_key("dev")))}
         self._rows = (pn.Row(sizing_mode="stretch_width"), pn.Row(sizing_mode="stretch_width"))
+        self._strain_shown, self._strain_slot = False, None  # (_strain_or_slot)
         self.show_controls = pn.widgets.Toggle(**label("Controls"), value=True, width=90,
                                                css_classes=["rpam-show-controls"])
         self.show_controls.param.watch(lambda e: self._show_controls(e.new), "value")
@@ -336,7 +368,8 @@ class CurvesView(Steps):
             top.objects, bottom.objects = [p["theta"]], [p["dev"]]
         else:
             top.objects, bottom.objects = [p["strain"], p["theta"]], [p["dev"], self.readout]
-        extra = [self.readout, p["strain"]] if compact else []
+            self._strain_shown = True
+        extra = [self.readout, self._strain_or_slot()] if compact else []
         extra += [self.alt, self.table_toggle, *([self.table] if self.table is not None else [])]
         if self._extra.objects != extra:
             self._extra.objects = extra
@@ -362,6 +395,37 @@ class CurvesView(Steps):
             self._show_controls(self.show_controls.value)
         self.figures.present("phone" if layout == "phone" else present or layout == "tablet")
         self.figures.touch(compact)
+        if self._strain_slot is not None and not self._strain_shown:  # as high as what it holds for
+            _assign_param(self._strain_slot, "height", self.figures.strain.height)
+
+    def _strain_or_slot(self):
+        """The strain path's pane in one column, or, in a session opened in one column whose
+        page has not yet been scrolled near it, the slot that holds its place: the strain
+        path is below the fold of a phone and of a tablet (after both curve plots and the
+        readouts), and leaving its figure out of the page that opens made the curve plots of a
+        throttled phone appear sooner (benchmarks/NOTES.md). The page's script
+        (:data:`STRAIN_LATER`) presses the slot's button as the page is scrolled to within
+        a screen of it or past it; the button also shows it by keyboard or touch. A session
+        not served (a notebook's) shows it at once."""
+        if self._strain_shown or not served():  # (a notebook's explorer has no page script)
+            return self._panes["strain"]
+        if self._strain_slot is None:
+            button = pn.widgets.Button(**label("Show the strain path"), sizing_mode="stretch_width",
+                                       css_classes=["rpam-strain-later"], margin=(10, 10))
+            button.on_click(lambda e: self.show_strain())
+            self._strain_slot = pn.Column(button, height=self.figures.strain.height,
+                                          sizing_mode="stretch_width", css_classes=["rpam-strain-slot"])
+        return self._strain_slot
+
+    def show_strain(self):
+        """The strain path's figure in the page, in place of its slot (once)."""
+        if self._strain_shown:
+            return
+        self._strain_shown = True
+        slot, objects = self._strain_slot, list(self._extra.objects)
+        if slot in objects:
+            objects[objects.index(slot)] = self._panes["strain"]
+            self._extra.objects = objects
 
     def _one_column(self, compact):
         """The sidebar beside the main column, or (``compact``) in it under the presets."""
