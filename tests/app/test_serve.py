@@ -123,6 +123,17 @@ def test_a_bad_setting_from_the_real_command_is_one_line_not_a_traceback():
     assert p.stderr.strip() == "python -m app.serve: RPAM_NUM_PROCS = 'two' is not allowed: an integer >= 1 (default 1)"
 
 
+def test_an_argument_to_the_serve_command_is_one_line_not_a_server():
+    """python -m app.serve takes its settings from the environment: an argument (--help,
+    --port 5007) would be ignored and a server started; it is refused at once instead."""
+    for args in (["--help"], ["--port", "5007"]):
+        p = subprocess.run([sys.executable, "-m", "app.serve", *args], cwd=ROOT, capture_output=True,
+                           text=True, timeout=60)
+        assert p.returncode == 2 and p.stdout == "" and len(p.stderr.strip().splitlines()) == 1
+        assert p.stderr.startswith(f"python -m app.serve: takes no arguments (given: {' '.join(args)}); ")
+        assert "RPAM_PORT" in p.stderr and "rpam explore --help" in p.stderr
+
+
 def test_any_origin_only_when_asked_for_explicitly(clean_env):
     with pytest.raises(serving.ConfigError):
         serving.argv(allow_origin="*")
