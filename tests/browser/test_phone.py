@@ -266,6 +266,19 @@ def test_the_strain_path_is_drawn_as_the_page_is_scrolled_to_it(browser, server,
         assert not watch.errors and not watch.failed
     finally:
         ctx.close()
+    # the layout changed to the full one before the page was scrolled: the figure there at
+    # once, and scrolling afterwards presses nothing
+    ctx, page, watch = touch_page(browser, server, width, height)
+    try:
+        page.locator(".rpam-layout button", has_text="Full").first.click()
+        page.wait_for_function(f"() => !!({STRAIN[6:]})", timeout=15000)
+        page.wait_for_function(ALL_DRAWN, timeout=15000)
+        page.evaluate("() => window.scrollTo(0, document.documentElement.scrollHeight)")
+        page.wait_for_timeout(500)
+        assert page.locator(".rpam-strain-later").count() == 0
+        assert not watch.errors and not watch.failed
+    finally:
+        ctx.close()
 
 
 #: Browser-side: the page's scrollWidth at every frame until ``stop`` is set.

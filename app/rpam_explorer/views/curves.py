@@ -52,11 +52,12 @@ if (!slot) return;
 let queued = false, done = false;
 const check = () => {
   queued = false;
-  if (done || slot.el.getBoundingClientRect().top > 2 * window.innerHeight) return;
+  const gone = !slot.el.isConnected;  // the layout changed: the figure is in the page already
+  if (done || (!gone && slot.el.getBoundingClientRect().top > 2 * window.innerHeight)) return;
   done = true;
   window.removeEventListener('scroll', later);
   window.removeEventListener('resize', later);
-  const b = slot.child_views.length ? slot.child_views[0].el.shadowRoot.querySelector('button') : null;
+  const b = !gone && slot.child_views.length ? slot.child_views[0].el.shadowRoot.querySelector('button') : null;
   if (b) b.click();
 };
 const later = () => { if (!queued) { queued = true; requestAnimationFrame(check); } };
