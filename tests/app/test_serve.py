@@ -11,6 +11,7 @@ import re
 import shlex
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -132,6 +133,40 @@ def test_an_argument_to_the_serve_command_is_one_line_not_a_server():
         assert p.returncode == 2 and p.stdout == "" and len(p.stderr.strip().splitlines()) == 1
         assert p.stderr.startswith(f"python -m app.serve: takes no arguments (given: {' '.join(args)}); ")
         assert "RPAM_PORT" in p.stderr and "rpam explore --help" in p.stderr
+
+
+@pytest.mark.server
+def test_a_server_whose_output_reader_has_gone_stops_on_sigterm():
+    """serving.OutputOutlived: python -m app.serve, unbuffered (as the Docker image runs it),
+    its output piped to a reader that has read a line and closed the pipe (``| head -1``);
+    SIGTERM stops it. Bokeh's handler prints before it stops the loop, and the print raised
+    BrokenPipeError: the server went on serving."""
+    import signal
+    import socket
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    env = {k: v for k, v in os.environ.items() if k not in SETTINGS}
+    proc = subprocess.Popen([sys.executable, "-m", "app.serve"], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, env=dict(env, RPAM_PORT=str(port), PYTHONUNBUFFERED="1"))
+    try:
+        first = proc.stdout.readline()
+        assert first, "the server printed nothing"
+        proc.stdout.close()  # the reader gone
+        for _ in range(600):  # until it serves (its later lines now go nowhere)
+            try:
+                with socket.create_connection(("127.0.0.1", port), timeout=0.5):
+                    break
+            except OSError:
+                assert proc.poll() is None, "the server stopped before SIGTERM"
+                time.sleep(0.2)
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=60) is not None
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
 
 
 def test_any_origin_only_when_asked_for_explicitly(clean_env):

@@ -330,8 +330,44 @@ def main(args=None, *, port=None, address=None, extra=(), prefix="python -m app.
     # few functions every time, and the test suite runs with the check on
     os.environ.setdefault("BOKEH_PERFORM_ERROR_DIAGNOSTICS", "false")
     pin_bokeh_settings()
+    sys.stdout, sys.stderr = OutputOutlived.wrap(sys.stdout), OutputOutlived.wrap(sys.stderr)
     sys.argv = cmd
     return run_panel_serve(cmd)
+
+
+class OutputOutlived:
+    """The process's stdout or stderr, which writes nowhere once its reader has gone (a
+    closed pipe: ``BrokenPipeError``) instead of raising. Bokeh's SIGTERM handler prints a
+    line before it stops the server's loop (``bokeh.server.server.Server._sigterm``), so a
+    server whose output had been piped to a reader that closed (``| head``; unbuffered, as
+    the Docker image runs it) raised in the handler and went on serving. Everything else is
+    the stream's."""
+
+    def __init__(self, stream):
+        self._stream = stream
+
+    @classmethod
+    def wrap(cls, stream):
+        return stream if stream is None or isinstance(stream, cls) else cls(stream)
+
+    def _gone(self):
+        self._stream = open(os.devnull, "w", encoding="utf-8")  # noqa: SIM115 (the process's)
+
+    def write(self, text):
+        try:
+            return self._stream.write(text)
+        except BrokenPipeError:
+            self._gone()
+            return len(text)
+
+    def flush(self):
+        try:
+            self._stream.flush()
+        except BrokenPipeError:
+            self._gone()
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
 
 
 def serve_command():
