@@ -362,7 +362,9 @@ def dopri5_pieces_kernel(seg_t, ra, rb, coef, theta0, t_out, rtol, atol, max_ste
                         if target == t_out[j]:
                             out[k, j] = y
                             j += 1
-                        if target == end:
+                        # on to the next piece once no output is left at its end (a t_end of a
+                        # few subnormals repeats output times: t_out = linspace(0, 5e-324, n))
+                        if target == end and (j >= n_out or t_out[j] > end):
                             break
                 else:
                     n_rej += 1

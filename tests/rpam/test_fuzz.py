@@ -73,6 +73,34 @@ def test_regression_subnormal_phi_euler_batch():
     assert e.value.name == "phi" and e.value.value == 5e-324
 
 
+# Seed 2808161715 (2026-12-24). Cyclic simple shear, adaptive, t_end = 5e-324 s: the output
+# times t = linspace(0, t_end, 2001) repeat (half of them 0, half 5e-324), and the piecewise
+# integrator moved on past the last piece after landing once on its end, while outputs at
+# that same time were left: "adaptive integration needed more than the allowed steps"
+# (a RuntimeError traceback from the CLI).
+TINY_CLI = ["solve", "double-shearing", "--flow", "cyclic-simple-shear", "--method", "adaptive",
+            "--phi", "1", "--theta0", "0", "--gamma-dot", "1", "--gamma-amplitude", "1",
+            "--t-end", "5e-324"]
+
+
+def test_regression_cyclic_shear_over_a_subnormal_duration_cli():
+    code, out, lines = _run_cli(TINY_CLI)
+    assert code == 0 and lines == [] and out.count("\n") > 2000
+
+
+@pytest.mark.parametrize("t_end", [5e-324, 1e-323, 1e-321])
+def test_regression_cyclic_shear_over_a_subnormal_duration_api(t_end):
+    """The run succeeds; theta_T stays at theta_T^0 within the rate times t_end (the rate of
+    the same start over t_end = 1e-300 s, whose output times are distinct)."""
+    kw = dict(flow="cyclic-simple-shear", gamma_dot=1.0, gamma_amplitude=1.0, phi=1.0, theta0=0.0,
+              method="adaptive")
+    r = rpam.solve("double-shearing", t_end=t_end, **kw)
+    ref = rpam.solve("double-shearing", t_end=1e-300, **kw)
+    rate = abs(float(ref.theta_T[-1])) / 1e-300  # [deg/s]
+    assert r.success and r.t.size == 2001 and np.all(np.isfinite(r.theta_T))
+    assert np.all(np.abs(r.theta_T) <= 2 * rate * t_end) and r.theta_T[-1] != 0.0
+
+
 @pytest.mark.parametrize("model,extra", [("double-shearing", {}), ("revised-double-shearing", {"h": 1000})])
 @pytest.mark.parametrize("flow", ["rpam", "simple-shear"])
 def test_the_smallest_phi_keeps_every_solve_finite(model, extra, flow):
