@@ -358,26 +358,19 @@ def test_the_plots_in_words_and_the_data_table_are_rpams(ex):
     assert f"<td>{float(r.theta_T[-1]):.4g}</td>" in table and f"<td>{float(r.t[-1]):.4g}</td>" in table
 
 
-def test_every_text_pane_carries_its_contrast_from_its_first_frame():
-    """views/a11y.py TEXT_SHEETS (code text #1d3f73 on white 10.4:1 against Panel's #82aaff
-    2.3:1; a warning's text #664d03): on every Markdown and Alert pane of every tab and of the
-    message panes, in the model the browser draws (stylesheets sent with it, not added by the
-    page's script afterwards)."""
-    import panel as pn
+def test_the_page_sheet_mends_panels_text_colours_from_each_roots_first_frame():
+    """views/a11y.py CSS, adopted by every shadow root as it is made (PAGE_TEMPLATE): code
+    text #1d3f73 (10.4:1 on white, against Panel's --code-text-color #82aaff, 2.3:1) and a
+    warning Alert's #664d03 (7.2:1 on #fff3cd). Once, in CI, axe read a Lock map tab drawn
+    before the document-ready walk had added the sheet; the browser check is test_a11y."""
+    import json
 
     from rpam_explorer.views import a11y
-    from rpam_explorer.views.messages import message_pane
 
-    ex, doc = _opened()
-    for k in range(len(ex._tabs)):
-        ex._tabs.active = k  # every lazy tab built
-    panes = [*ex._tabs.select(pn.pane.Markdown), message_pane("phi")]  # Alert is a Markdown
-    assert len(panes) >= 8 and any(isinstance(p, pn.pane.Alert) for p in panes)
-    sheet = a11y.TEXT_SHEETS[0]
-    assert "code { color: #1d3f73; }" in sheet and ":host(.alert-warning)" in sheet
-    assert [p for p in panes if sheet not in p.stylesheets] == []
-    drawn = [m for m in doc.models if "markdown" in (getattr(m, "css_classes", None) or ())]
-    assert len(drawn) >= 6 and all(sheet in m.stylesheets for m in drawn)
+    assert "code { color: #1d3f73; }" in a11y.CSS and ".alert-warning { color: #664d03 !important; }" in a11y.CSS
+    head = a11y.PAGE_TEMPLATE
+    assert head.index("A.sheet.replaceSync(" + json.dumps(a11y.CSS) + ");") < head.index(
+        "Element.prototype.attachShadow = function (init) {")
 
 
 def test_a_session_opened_in_one_column_puts_the_strain_path_in_the_page_when_asked(monkeypatch):

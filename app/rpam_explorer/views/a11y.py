@@ -47,14 +47,9 @@ PLAYER_BUTTONS = {"slower": "Slower", "first": "First time step", "previous": "P
                   "reverse": "Play backwards", "pause": "Pause", "play": "Play",
                   "next": "Next time step", "last": "Last time step", "faster": "Faster"}
 
-#: Panel's text colours short of 4.5:1, mended on each Markdown and Alert pane of the explorer
-#: where it is made (``stylesheets=TEXT_SHEETS``), so that they hold from the pane's first
-#: frame and not from the script's walk after it (once, on a loaded machine, axe read a
-#: Lock map tab drawn before the walk): code text (Panel's --code-text-color #82aaff, 2.3:1
-#: on white) #1d3f73, 10.4:1; a warning Alert's text #664d03, 7.2:1 on its #fff3cd.
-TEXT_SHEETS = ("code { color: #1d3f73; }\n:host(.alert-warning) { color: #664d03 !important; }",)
-
 CSS = """
+code { color: #1d3f73; }
+.alert-warning { color: #664d03 !important; }
 :focus-visible { outline: 3px solid #1a4f8b !important; outline-offset: 2px; }
 .noUi-handle:focus, .noUi-handle:focus-visible { outline: 3px solid #1a4f8b !important; }
 @media (max-width: %(tablet)dpx), (pointer: coarse) {

@@ -16,7 +16,6 @@ import rpam
 from ..compat_versions import button_color, label
 from ..patches import panes
 from ..patches.workarounds import one_message
-from .a11y import TEXT_SHEETS
 from .plots import MODEL_ORDER
 
 INTRO = ("## Calibrate h\nThe h of the revised double-shearing model that gives a measured "
@@ -96,11 +95,9 @@ class CalibrationView:
         self.use_h = W.Button(**label("Use this h in the explorer"), width=300, disabled=True,
                               css_classes=["rpam-use-h"])
         self.use_h.on_click(lambda e: self.apply())
-        self.result = panes.Markdown("", css_classes=["rpam-calibration"], margin=(0, 10),
-                                     stylesheets=list(TEXT_SHEETS))
+        self.result = panes.Markdown("", css_classes=["rpam-calibration"], margin=(0, 10))
         self.message = panes.Alert("", alert_type="danger", visible=False,
-                                   css_classes=["rpam-message", "rpam-msg-calibrate"],
-                                   stylesheets=list(TEXT_SHEETS))
+                                   css_classes=["rpam-message", "rpam-msg-calibrate"])
         self.calibration = None
         for w in [*self.widgets.values(), self.button, self.use_h]:
             one_message(w)
@@ -139,7 +136,6 @@ class CalibrationView:
 
     def panel(self):
         return pn.Row(
-            pn.Column(panes.Markdown(INTRO, margin=(0, 10),
-                                     stylesheets=list(TEXT_SHEETS)), self.widgets["i_target"],
+            pn.Column(panes.Markdown(INTRO, margin=(0, 10)), self.widgets["i_target"],
                       self.widgets["cal_tol"], self.button, self.message, self.result, self.use_h),
             panes.Figure(self.chart.fig))

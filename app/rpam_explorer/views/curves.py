@@ -18,7 +18,6 @@ from ..compat_versions import label
 from ..patches import panes
 from ..patches.workarounds import one_message, served
 from ..steps import Steps
-from .a11y import TEXT_SHEETS
 from .controls import TOP_MESSAGES
 from .plots import Figures, curve_label, family_text
 from .tours import TourPanel
@@ -164,7 +163,7 @@ class CurvesView(Steps):
         self._volume_row = None  # its row, then (after the curves' rows)
         self._main = None  # the main column, once laid out
         self.notes = panes.Alert("", alert_type="warning", visible=False, margin=(0, 10),
-                                 css_classes=["rpam-notes"], stylesheets=list(TEXT_SHEETS))
+                                 css_classes=["rpam-notes"])
         # the text is HTML we write (escaped), not Markdown: rendering Markdown is ~1 ms of
         # each change on the server, and half of one of each session's opening per pane
         self.caption = panes.HTML("", css_classes=["rpam-caption"], margin=(0, 10))

@@ -29,7 +29,6 @@ from ..compat_versions import button_color, label
 from ..patches import panes
 from ..patches.workarounds import one_message
 from ..state import FLOW_LABELS, FLOW_SETTINGS, flow_settings
-from .a11y import TEXT_SHEETS
 from .flow_controls import safe_name
 from .curves import COMPACT
 from .lazy_assets import DropperSlot
@@ -175,8 +174,7 @@ class DataView:
         self.dataset_button.on_click(lambda e: self.load_dataset(self.dataset.value))
         self.info = panes.HTML("<p>No data loaded.</p>", css_classes=["rpam-data-info"], margin=(0, 10))
         self.message = panes.Alert("", alert_type="danger", visible=False, margin=(0, 10),
-                                   css_classes=["rpam-message", "rpam-msg-data"],
-                                   stylesheets=list(TEXT_SHEETS))
+                                   css_classes=["rpam-message", "rpam-msg-data"])
         self.widgets = {
             "model": W.Select.from_param(p.model, css_classes=["rpam-fit-model"], **sl),
             "free": W.CheckBoxGroup.from_param(p.free, inline=True, css_classes=["rpam-fit-free"]),
@@ -366,15 +364,13 @@ class DataView:
     def panel(self):
         if getattr(self, "_layout", None) is None:
             w = self.widgets
-            self._intro = panes.Markdown(INTRO, margin=(0, 10), width=340, stylesheets=list(TEXT_SHEETS))
+            self._intro = panes.Markdown(INTRO, margin=(0, 10), width=340)
             self._columns = (
                 pn.Column(self._intro, self.note, self.upload.panel, self.dataset, self.dataset_button,
                           self.message, self.info, width=360),
-                pn.Column(panes.Markdown("### Fit", margin=(0, 10),
-                                         stylesheets=list(TEXT_SHEETS)), w["model"], w["free"], self.fit_button,
+                pn.Column(panes.Markdown("### Fit", margin=(0, 10)), w["model"], w["free"], self.fit_button,
                           self.fit_text, self.use, self.applied, self.download, width=460),
-                pn.Column(panes.Markdown("### Compare models", margin=(0, 10),
-                                         stylesheets=list(TEXT_SHEETS)), w["compare_models"],
+                pn.Column(panes.Markdown("### Compare models", margin=(0, 10)), w["compare_models"],
                           self.compare_button, self.ranking, sizing_mode="stretch_width"))
             self._row = pn.Row(sizing_mode="stretch_width")
             self._layout = pn.Column(self._row, sizing_mode="stretch_width")

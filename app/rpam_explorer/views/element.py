@@ -28,7 +28,6 @@ import rpam
 from ..patches import panes
 from ..patches.workarounds import one_message
 from ..state import CURSOR_STEPS
-from .a11y import TEXT_SHEETS
 from .gif import GifMaker
 from .plots import COLOURS, DASHES, MODEL_ORDER
 
@@ -424,7 +423,7 @@ class ElementView(param.Parameterized):
             f = self.figures
             self._square = panes.Figure(f.element)
             self._layout = pn.Column(
-                panes.Markdown(INTRO, margin=(0, 10), stylesheets=list(TEXT_SHEETS)),
+                panes.Markdown(INTRO, margin=(0, 10)),
                 pn.Row(self.pick_widget, panes.Figure(f.layout())),
                 self.key, self.note, self.gif.panel(),
                 pn.Row(self._square, pn.Column(panes.Figure(f.stress), panes.Figure(f.rate))),

@@ -32,7 +32,6 @@ from ..query import _show
 from ..query import _text as _link_text
 from ..serving import answers as answers_db
 from ..serving import catalogue
-from .a11y import TEXT_SHEETS
 
 log = logging.getLogger(__name__)
 #: Said after the feedback when an answer could not be stored for the teacher.
@@ -171,7 +170,7 @@ class ExerciseView:
         if self._panel is None:  # a bad link: its one line
             self._panel = pn.pane.Alert(html.escape(self.error or ""), alert_type="warning",
                                         sizing_mode="stretch_width", margin=(0, 10),
-                                        css_classes=["rpam-exercise-error"], stylesheets=list(TEXT_SHEETS))
+                                        css_classes=["rpam-exercise-error"])
         return self._panel
 
     # --- an answer ---------------------------------------------------------------------------------

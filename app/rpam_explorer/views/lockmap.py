@@ -15,7 +15,6 @@ from bokeh.plotting import figure
 import rpam
 
 from ..patches import panes
-from .a11y import TEXT_SHEETS
 from .plots import COLOURS, MARKERS
 
 RATE_MODELS = ("double-shearing", "revised-double-shearing")
@@ -112,8 +111,7 @@ class LockMapView:
     def __init__(self, state):
         self.state = state
         self.figure = LockFigure()
-        self.text = panes.Markdown("", css_classes=["rpam-lock-text"], margin=(0, 10),
-                                   stylesheets=list(TEXT_SHEETS))
+        self.text = panes.Markdown("", css_classes=["rpam-lock-text"], margin=(0, 10))
         self.update()
 
     def update(self):
@@ -124,6 +122,6 @@ class LockMapView:
         self.text.object = lock_text(pts)
 
     def panel(self):
-        return pn.Column(panes.Markdown(INTRO, margin=(0, 10), stylesheets=list(TEXT_SHEETS)),
+        return pn.Column(panes.Markdown(INTRO, margin=(0, 10)),
                          panes.Figure(self.figure.fig, sizing_mode="stretch_width"), self.text,
                          sizing_mode="stretch_width")

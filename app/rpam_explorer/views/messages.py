@@ -8,13 +8,12 @@ pane is made, and placed after its control, only when it is first needed.
 from __future__ import annotations
 
 from ..patches import panes
-from .a11y import TEXT_SHEETS
 
 
 def message_pane(c):
     """The message pane of control ``c`` (hidden while it has no text)."""
     return panes.Alert("", alert_type="danger", visible=False, margin=(0, 10),
-                       css_classes=["rpam-message", f"rpam-msg-{c}"], stylesheets=list(TEXT_SHEETS))
+                       css_classes=["rpam-message", f"rpam-msg-{c}"])
 
 
 class Messages(dict):
